@@ -152,7 +152,7 @@ def test_grid_matches_harmonic_sum():
         assert z == pytest.approx(zr, abs=1e-9 * sigma)
         assert m == pytest.approx(mr, abs=1e-10)
     worst = 0.0
-    for x in rng.uniform(-1.4, 1000.0, 200):
+    for x in rng.uniform(-p["wheelbase"], 1000.0, 200):
         worst = max(worst, abs(g.height_slope(x)[0] - iso8608.evaluate(harm, x)[0]))
     assert worst < 1e-4 * sigma
 
@@ -192,9 +192,9 @@ def test_seed_independent_of_speed_and_grid():
 # ------------------------------------------------------------------ wheels and derivatives
 @pytest.mark.parametrize("mode", [0, 1, 2])
 def test_rear_is_front_delayed(mode):
-    p = params(mode=mode, speed=36.0, x_obstacle=1.0)      # 10 m/s, delay 0.14 s
+    p = params(mode=mode, speed=36.0, x_obstacle=1.0)      # 10 m/s, delay 0.13 s
     r = Road(p)
-    assert r.delay == pytest.approx(0.14, rel=1e-15)
+    assert r.delay == pytest.approx(0.13, rel=1e-15)
     for t in np.linspace(0.0, 1.0, 401):
         r.at(t)
         zf, dzf = r.z_front, r.dz_front
@@ -213,7 +213,7 @@ def test_dz_is_time_derivative_of_z(mode, ramp):
     eps = 1e-6
     scale = 0.0
     worst = 0.0
-    t_end = 2.0 if mode == 0 else (0.5 + 1.4 + 0.3) / r.V
+    t_end = 2.0 if mode == 0 else (0.5 + r.wheelbase + 0.3) / r.V
     for t in np.linspace(1e-3, t_end, 997):
         r.at(t + eps)
         zp = (r.z_front, r.z_rear)
@@ -242,7 +242,7 @@ def test_ramp_starts_flat():
 def test_random_road_is_periodic_and_warns_beyond_length():
     p = params(length=200.0, seed=8)
     srf = profile.surface(p)
-    period = 200.0 + 1.4
+    period = 200.0 + p["wheelbase"]
     for x in (0.3, 17.0, 150.0):
         assert srf.height_slope(x + period)[0] == pytest.approx(srf.height_slope(x)[0], abs=1e-12)
     s = Slave(FMU, "wrap", params={"length": 200.0, "speed": 360.0})   # 100 m/s
@@ -299,7 +299,7 @@ def test_bump_in_time_at_paper_speeds():
         assert zf[:, 0].max() == pytest.approx(0.075, rel=1e-3)
         assert zf[:, 1].max() == pytest.approx(4.0 / 3.0 * V, rel=1e-3)
         on_r = t[zf[:, 2] > 0.0]
-        assert on_r[0] - on[0] == pytest.approx(1.4 / V, abs=2e-4)
+        assert on_r[0] - on[0] == pytest.approx(r.wheelbase / V, abs=2e-4)
 
 
 def test_cleat_geometry():
@@ -366,10 +366,10 @@ def test_fmu_initial_outputs_and_calculated_parameters():
         r = Road(params(speed=72.0, seed=3))
         assert s.get("z_front") == r.z_front and s.get("z_rear") == r.z_rear
         assert s.get("s") == 0.0
-        assert s.get("delay") == pytest.approx(1.4 / 20.0, rel=1e-15)
+        assert s.get("delay") == pytest.approx(1.3 / 20.0, rel=1e-15)
         assert s.get("sigma_z") == pytest.approx(
-            math.sqrt(iso8608.synthesis_variance(2, 1001.4, 0.011, 2.83)), rel=1e-12)
-        assert s.get("dx_grid") == pytest.approx(1001.4 / 32768, rel=1e-15)
+            math.sqrt(iso8608.synthesis_variance(2, 1001.3, 0.011, 2.83)), rel=1e-12)
+        assert s.get("dx_grid") == pytest.approx(1001.3 / 32768, rel=1e-15)
     finally:
         s.free()
 

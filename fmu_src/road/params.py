@@ -25,8 +25,9 @@ TABLE = [
     Param("speed", 60.0, "km/h", "constant forward speed of the vehicle",
           "paper V: 20-100 km/h (Table I), 10-20 km/h over the bump (Table II); 60 km/h headline",
           0.0, 400.0, lo_open=True),
-    Param("wheelbase", 1.40, "m", "distance from front to rear wheel contact point",
-          "assumed: the paper gives no motorcycle data; mid-size road motorcycle, range 1.3-1.6 m",
+    Param("wheelbase", 1.30, "m", "distance from front to rear wheel contact point",
+          "assumed: the paper gives no motorcycle data; Motorcycle4Dof's wheelbase (mid-size road"
+          " motorcycle, range 1.3-1.6 m), so the two FMUs agree without an override",
           0.0, 10.0, lo_open=True),
     # --- random road (mode 0) ---
     Param("n_min", 0.011, "1/m", "lowest spatial frequency of the random road (mode 0)",
