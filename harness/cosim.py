@@ -5,13 +5,24 @@ A ``System`` holds named FMU instances and connections ``"src.var" -> "dst.var"`
 Each step, in order, an instance reads its inputs (Gauss-Seidel: the newest output
 of every source, so an instance placed after its source sees this step's value;
 Jacobi: every input is the value from the start of the step), steps, and publishes
-its outputs. The loop works on ``fmi_host.Port`` arrays made once, so it costs little
-beyond the FMUs themselves.
+its outputs. Inputs that no instance drives can be prescribed as one value per step
+(a bench stroke, say). The loop works on ``fmi_host.Port`` arrays made once, so it
+costs little beyond the FMUs themselves.
 """
 
 import numpy as np
 
 from harness.fmi_host import Slave
+
+
+def _set_inputs(inp, values, k):
+    """Write an instance's inputs for step k: connected outputs from ``values``, then
+    the prescribed values of step k."""
+    port, src, given = inp
+    if given:
+        port.set([values[s][j] for s, j in src] + [g[k] for g in given])
+    else:
+        port.set([values[s][j] for s, j in src])
 
 
 class System:
@@ -23,71 +34,118 @@ class System:
         self.connections = []   # (src, var, dst, var)
         self._ready = False
 
-    def add(self, name, fmu, params=None, start_values=None):
-        """Instantiate ``fmu`` as ``name`` (initialised with ``params``/``start_values``)."""
-        self.slaves[name] = Slave(fmu, name, params=params, start_values=start_values)
+    def add(self, name, fmu, params=None, start_values=None, instance_name=None):
+        """Instantiate ``fmu`` as ``name`` (initialised with ``params``/``start_values``;
+        the FMI instance name is ``instance_name``, by default ``name``)."""
+        if "." in name:
+            raise ValueError(f"instance {name!r}: a name in a System cannot contain '.'")
+        self.slaves[name] = Slave(fmu, instance_name or name, params=params, start_values=start_values)
         self.order.append(name)
         return self.slaves[name]
 
+    def set_order(self, names):
+        """Step the instances in the order ``names`` (a permutation of the added ones);
+        it matters for Gauss-Seidel only."""
+        if sorted(names) != sorted(self.order):
+            raise ValueError(f"order {list(names)} is not a permutation of {self.order}")
+        self.order = list(names)
+
     def connect(self, src, dst):
         """Connect output ``"inst.var"`` to input ``"inst.var"``."""
-        s, sv = src.split(".", 1)
-        d, dv = dst.split(".", 1)
-        for inst, var in ((s, sv), (d, dv)):
-            if inst not in self.slaves or var not in self.slaves[inst].vr:
-                raise KeyError(f"no variable {inst}.{var} in the system")
+        s, sv = self._split(src)
+        d, dv = self._split(dst)
         self.connections.append((s, sv, d, dv))
 
-    def _prepare(self, record):
+    def _split(self, name):
+        inst, var = name.split(".", 1)
+        if inst not in self.slaves or var not in self.slaves[inst].vr:
+            raise KeyError(f"no variable {inst}.{var} in the system")
+        return inst, var
+
+    def _prepare(self, record, prescribed):
         outs = {n: [] for n in self.order}
         for s, sv, _, _ in self.connections:
             if sv not in outs[s]:
                 outs[s].append(sv)
         for name in record:
-            inst, var = name.split(".", 1)
+            inst, var = self._split(name)
             if var not in outs[inst]:
                 outs[inst].append(var)
         self._out_names = outs
         self._out_ports = {n: self.slaves[n].port(outs[n]) for n in self.order if outs[n]}
+        driven = {(d, dv) for _, _, d, dv in self.connections}
+        given = {}
+        for name, values in prescribed.items():
+            inst, var = self._split(name)
+            if (inst, var) in driven:
+                raise ValueError(f"{name} is connected; it cannot also be prescribed")
+            given.setdefault(inst, []).append((var, values))
         self._in = {}
         for n in self.order:
             conns = [(s, sv, dv) for s, sv, d, dv in self.connections if d == n]
-            if conns:
-                port = self.slaves[n].port([dv for _, _, dv in conns])
+            mine = given.get(n, [])
+            if conns or mine:
+                port = self.slaves[n].port([dv for _, _, dv in conns] + [v for v, _ in mine])
                 src = [(s, outs[s].index(sv)) for s, sv, _ in conns]
-                self._in[n] = (port, src)
+                self._in[n] = (port, src, [vals for _, vals in mine])
         self._rec = [(name.split(".", 1)[0], outs[name.split(".", 1)[0]].index(name.split(".", 1)[1]))
                      for name in record]
         self._ready = True
 
-    def run(self, t_end, h, record=(), scheme="gauss-seidel", progress=None):
-        """Step every instance from its current time to ``t_end``; return a dict of
-        recorded arrays ("t" plus each ``"inst.var"`` in ``record``) after each step."""
+    def run(self, t_end, h, record=(), scheme="gauss-seidel", progress=None, inputs=None,
+            every=1):
+        """Step every instance from its current time over ``t_end`` [s] with step ``h``;
+        return a dict of recorded arrays ("t" plus each ``"inst.var"`` in ``record``)
+        after every ``every``-th step.
+
+        ``inputs``: {"inst.var": values}, one value per step (held over step k) for
+        inputs no connection drives."""
         if scheme not in ("gauss-seidel", "jacobi"):
             raise ValueError(f"unknown scheme {scheme!r}")
-        self._prepare(list(record))
+        n_steps = int(round(t_end / h))
+        prescribed = {}
+        for name, values in (inputs or {}).items():
+            values = [float(x) for x in values]
+            if len(values) < n_steps:
+                raise ValueError(f"input {name}: {len(values)} values for {n_steps} steps")
+            prescribed[name] = values
+        every = int(every)
+        if every < 1:
+            raise ValueError(f"every = {every}: record every >= 1 steps")
+        self._prepare(list(record), prescribed)
         values = {n: (p.get() if p is not None else []) for n, p in
                   ((n, self._out_ports.get(n)) for n in self.order)}
-        n_steps = int(round(t_end / h))
-        rec = np.empty((n_steps, len(self._rec)))
-        t = np.empty(n_steps)
-        order = self.order
-        ins, outs, slaves, recs = self._in, self._out_ports, self.slaves, self._rec
+        # one row per instance, in stepping order: what it reads, its FMU, what it publishes
+        plan = [(n, self._in.get(n), self.slaves[n], self._out_ports.get(n)) for n in self.order]
+        recs = self._rec
+        first = self.slaves[self.order[0]]
+        rows, t = [], []
         jacobi = scheme == "jacobi"
         for k in range(n_steps):
-            snapshot = {n: list(v) for n, v in values.items()} if jacobi else values
-            for n in order:
-                if n in ins:
-                    port, src = ins[n]
-                    port.set([snapshot[s][j] for s, j in src])
-                slaves[n].step(h)
-                if n in outs:
-                    values[n] = outs[n].get()
-            for j, (s, idx) in enumerate(recs):
-                rec[k, j] = values[s][idx]
-            t[k] = slaves[order[0]].t
+            if jacobi:
+                # every input from the start-of-step outputs: set them all, then step all
+                for _, inp, _, _ in plan:
+                    if inp is not None:
+                        _set_inputs(inp, values, k)
+                for _, _, slave, _ in plan:
+                    slave.step(h)
+                for n, _, _, out in plan:
+                    if out is not None:
+                        values[n] = out.get()
+            else:
+                for n, inp, slave, out in plan:
+                    if inp is not None:
+                        _set_inputs(inp, values, k)
+                    slave.step(h)
+                    if out is not None:
+                        values[n] = out.get()
+            if (k + 1) % every == 0:
+                rows.append([values[s][j] for s, j in recs])
+                t.append(first.t)
             if progress is not None:
                 progress(k + 1, n_steps)
+        rec = np.array(rows, dtype=float).reshape(len(rows), len(recs))
+        t = np.array(t, dtype=float)
         res = {"t": t}
         for j, name in enumerate(record):
             res[name] = rec[:, j]

@@ -327,10 +327,10 @@ class CoupledSystem(System):
         super().__init__()
         self.scheme = scheme
 
-    def run(self, t_end, h, record=(), scheme=None, progress=None):
+    def run(self, t_end, h, record=(), scheme=None, progress=None, **kw):
         if scheme is not None and scheme != self.scheme:
             raise ValueError(f"loaded for {self.scheme!r}, asked to run {scheme!r}")
-        return super().run(t_end, h, record=record, scheme=self.scheme, progress=progress)
+        return super().run(t_end, h, record=record, scheme=self.scheme, progress=progress, **kw)
 
 
 def _check_start(sysm):

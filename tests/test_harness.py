@@ -93,3 +93,43 @@ def test_every_subcommand_has_help():
         r = subprocess.run([sys.executable, "-m", "harness", name, "--help"], capture_output=True,
                            text=True, cwd=ROOT)
         assert r.returncode == 0 and "usage:" in r.stdout, (name, r.stderr[-300:])
+
+
+def test_prescribed_inputs_match_the_bench_driver_and_every_decimates():
+    """A System of one SpEhsa with the stroke prescribed is the bench driver, step for
+    step (same chord velocities, same FMU calls): identical forces; every=4 keeps
+    every fourth step of the same run."""
+    from harness import drive
+    motion = drive.sine(0.01, 2.0, 0.02)
+    h, t_end = 1e-3, 0.4
+    ref = drive.drive(motion, t_end, h, params={"R_load": 6.0}, outputs=("F", "E_elec"))
+    t = np.arange(int(round(t_end / h)) + 1) * h
+    x = motion(t)
+    v = np.diff(x) / h
+    runs = {}
+    for every in (1, 4):
+        with System() as s:
+            s.add("a", FMUS / "SpEhsa.fmu", params={"R_load": 6.0}, start_values={"x": x[0], "v": v[0]})
+            runs[every] = s.run(t_end, h, record=["a.F", "a.E_elec"], inputs={"a.x": x[:-1], "a.v": v},
+                                every=every)
+    assert np.array_equal(runs[1]["a.F"], ref["F"])
+    # the FMU sees the same accumulated t either way; the recorded t is summed, not n*h
+    assert runs[1]["t"] == pytest.approx(ref["t"], rel=1e-12)
+    assert ref["E_elec"][-1] > 0.0
+    assert np.array_equal(runs[4]["a.E_elec"], runs[1]["a.E_elec"][3::4])
+    assert np.array_equal(runs[4]["t"], runs[1]["t"][3::4])
+
+
+def test_system_refuses_inconsistent_inputs():
+    with System() as s:
+        s.add("a", FMUS / "SpEhsa.fmu")
+        s.add("b", FMUS / "SpEhsa.fmu")
+        s.connect("a.F", "b.R_load")
+        with pytest.raises(ValueError, match="b.R_load is connected"):
+            s.run(0.01, 1e-3, inputs={"b.R_load": [5.0] * 10})
+        with pytest.raises(ValueError, match="3 values for 10 steps"):
+            s.run(0.01, 1e-3, inputs={"a.x": [0.02] * 3})
+        with pytest.raises(KeyError, match="a.nothing"):
+            s.run(0.01, 1e-3, inputs={"a.nothing": [0.0] * 10})
+        with pytest.raises(ValueError, match="not a permutation"):
+            s.set_order(["a"])
