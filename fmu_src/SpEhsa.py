@@ -16,6 +16,9 @@ from fmu_src.sp_ehsa.absorber import Absorber, absorber_state_names
 from fmu_src.sp_ehsa.params import TABLE
 
 _INF = float("inf")
+#: largest R_load [Ohm]: open terminals (as the R_comp/R_ext range); far above it the
+#: electrical pole -R/L_i is so fast that the per-step update loses the energy audit
+R_LOAD_MAX = 1.0e9
 
 
 def _ph(attr):
@@ -102,8 +105,9 @@ class SpEhsa(PhysicsSlave):
             value = getattr(self, name)
             if not math.isfinite(value):
                 return f"input {name} = {value!r} is not finite"
-        if self.load_mode == 1 and not (self.R_load > 0.0 and math.isfinite(self.R_load)):
-            return f"input R_load = {self.R_load!r} Ohm must be finite and > 0 (load_mode 1)"
+        if self.load_mode == 1 and not (0.0 < self.R_load <= R_LOAD_MAX):
+            return (f"input R_load = {self.R_load!r} Ohm must be in (0, {R_LOAD_MAX:g}] (load_mode 1;"
+                    f" {R_LOAD_MAX:g} Ohm is an open circuit)")
         if self.load_mode == 2 and not (self.v_bus >= 0.0 and math.isfinite(self.v_bus)):
             return f"input v_bus = {self.v_bus!r} V must be finite and >= 0 (load_mode 2)"
         return None
@@ -113,7 +117,7 @@ class SpEhsa(PhysicsSlave):
         ph = self.physics
         if ph is not None and 0.0 < step_size <= self.h_warn:
             x, v, lm = self.x, self.v, self.load_mode
-            if isfinite(x) and isfinite(v) and (lm == 0 or (lm == 1 and 0.0 < self.R_load < _INF)
+            if isfinite(x) and isfinite(v) and (lm == 0 or (lm == 1 and 0.0 < self.R_load <= R_LOAD_MAX)
                                                 or (lm == 2 and 0.0 <= self.v_bus < _INF)):
                 msgs = ph.step(x, v, self.R_load, self.v_bus, step_size)
                 if msgs:

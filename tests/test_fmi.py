@@ -199,6 +199,8 @@ def test_non_positive_step_is_refused(spehsa_fmu, h):
 
 @pytest.mark.parametrize("params,inputs,needle", [
     ({"load_mode": 1}, {"R_load": 0.0}, "R_load = 0.0"),
+    ({"load_mode": 1}, {"R_load": 1e12}, "R_load = 1000000000000.0"),
+    ({"load_mode": 1}, {"R_load": math.nan}, "R_load = nan"),
     ({"load_mode": 2}, {"v_bus": -1.0}, "v_bus = -1.0"),
 ])
 def test_bad_mode_inputs_are_refused(spehsa_fmu, params, inputs, needle):
@@ -210,6 +212,22 @@ def test_bad_mode_inputs_are_refused(spehsa_fmu, params, inputs, needle):
         assert needle in str(e.value)
     finally:
         s.free()
+
+
+@pytest.mark.parametrize("R_load", [1e-6, 10.0, 1e9])
+def test_energy_audit_holds_up_to_the_largest_accepted_load(spehsa_fmu, R_load):
+    """From a short (1 uOhm) to the largest R_load accepted (1e9 Ohm, open terminals):
+    E_mech = E_elec + E_loss + E_stored within 0.1 % of E_mech over 3 s of a 10 mm, 1 Hz
+    sine. (Far above 1e9 the electrical pole is so fast that the audit drifts, which is
+    why larger values are refused.)"""
+    from harness.drive import drive, sine
+    names = ("E_mech", "E_elec", "E_loss", "E_stored")
+    r = drive(sine(0.01, 1.0, 0.02), 3.0, 1e-3, params={"load_mode": 1}, outputs=names,
+              inputs={"R_load": R_load}, fmu=spehsa_fmu, name="audit")
+    e_mech = r["E_mech"][-1]
+    assert e_mech > 0.1      # friction and inertia absorb work even on open terminals
+    audit = e_mech - r["E_elec"][-1] - r["E_loss"][-1] - r["E_stored"][-1]
+    assert abs(audit) < 1e-3 * e_mech
 
 
 @pytest.mark.parametrize("params,needle", [

@@ -41,7 +41,7 @@ TABLE = [
           "; range 5e-7..5e-6", 0.0, 1.0),
     Param("J_gen", 2.0e-5, "kg.m2", "rotor inertia of the generator",
           "assumed: 40-50 mm DC machine with K = 0.098 V.s/rad and 0.108 ohm (datasheet class"
-          " 1e-5..1.5e-4); dominates m_eq (about 11.6 kg at 2e-5)", 0.0, 1.0),
+          " 1e-5..1.5e-4); dominates m_eq (12.1 kg at 2e-5, eq. (4))", 0.0, 1.0),
     # --- generator (Section V) ---
     Param("K_gen", 0.098, "V.s/rad", "generator voltage constant (emf per shaft speed)",
           "paper V: 0.098 V/(rad/s)", 0.0, 10.0, lo_open=True),
@@ -61,8 +61,8 @@ TABLE = [
           "assumed: silicon rectifier diode, 0.3 (Schottky) .. 1.0 V", 0.0, 10.0),
     # --- friction (Section IV) ---
     Param("T_cu", 0.0327, "N.m", "Coulomb friction torque, lumped on the generator shaft",
-          "paper IV: SQP fit 0.0327 N.m; the shaft is assumed (generator shaft: 22 N at the"
-          " stroke, on the pulley shaft it would be only 1.6 N)", 0.0, 100.0),
+          "paper IV: SQP fit 0.0327 N.m; the shaft is assumed (generator shaft: T_cu G / eta = 27 N"
+          " at the stroke while driven, on the pulley shaft it would be only 1.6 N)", 0.0, 100.0),
     Param("f_vi", 0.0, "N.m.s/rad", "viscous friction coefficient on the generator shaft",
           "paper IV: fitted, found without influence and dropped", 0.0, 100.0),
     Param("omega_eps", 0.5, "rad/s", "generator speed below which friction is regularised (linear)",
@@ -73,7 +73,7 @@ TABLE = [
           "assumed: 5M polyurethane steel-cord belt, 15 mm wide, spans about 0.1 m (specific"
           " stiffness class 1e5 N per 10 mm width); range 5e5..5e6", 0.0, 1.0e10, lo_open=True),
     Param("c_c", 500.0, "N.s/m", "belt and tensioner damping in the same path",
-          "assumed: damping ratio about 0.05 of the belt mode (m_eq 11.6 kg, k_c); range 100..2000",
+          "assumed: damping ratio about 0.05 of the belt mode (m_eq 12.1 kg, k_c); range 100..2000",
           0.0, 1.0e7),
     Param("backlash", 0.0, "m", "total free play of the drivetrain, as stroke displacement",
           "paper IV names it but does not model it; 0 by default (issue 5 sets it)", 0.0, 0.01),

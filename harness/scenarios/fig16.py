@@ -21,7 +21,7 @@ import csv
 
 import numpy as np
 
-from harness import plots, sweep, system
+from harness import options, plots, sweep, system
 from harness.drive import drive, sine
 from harness.report import Section
 from harness.scenarios import table1, table2
@@ -36,7 +36,7 @@ QUICK_DURATION = 5.0
 
 
 def add_arguments(parser):
-    parser.add_argument("--duration", type=float, default=None,
+    parser.add_argument("--duration", type=options.real(0.0, 3600.0, lo_open=True), default=None,
                         help=f"measurement time per Table I cell [s] (default {DURATION:g}; quick {QUICK_DURATION:g})")
 
 
@@ -86,7 +86,7 @@ def run(args, out):
         sec.add(f"efficiency {label}", None, 100.0 * eta, "%")
     sec.note("Where the losses go: the gear train passes 0.98 x 0.95 x 0.87 = 81 % of the power that drives "
              "the generator; the generator keeps R/(R + R_i) of the rest (98.4 % at 6.80 ohm, 96.5 % at 3.01 "
-             "ohm); the Coulomb friction (T_cu 0.0327 N.m on the generator shaft, 22 N at the stroke) takes a "
+             "ohm); the Coulomb friction (T_cu 0.0327 N.m on the generator shaft, 27 N at the stroke) takes a "
              "share that shrinks as the stroke speed grows, so the efficiency rises with roughness and speed; "
              "the end stops (in E_mech, not in E_elec) lower it on rough roads and over the bump.")
     # figure: sine and road stretch

@@ -22,7 +22,7 @@ import csv
 
 import numpy as np
 
-from harness import iso2631, plots, sweep, system
+from harness import iso2631, options, plots, sweep, system
 from harness.errors import UserError
 from harness.report import Section
 
@@ -40,8 +40,8 @@ STEP = 1e-4
 
 
 def add_arguments(parser):
-    parser.add_argument("--speed", type=float, default=SPEED, help="speed over the obstacle [km/h] (default 30)")
-    parser.add_argument("--step", type=float, default=STEP, help="communication step [s] (default 1e-4)")
+    parser.add_argument("--speed", type=options.FINITE, default=SPEED, help="speed over the obstacle [km/h] (default 30)")
+    parser.add_argument("--step", type=options.FINITE, default=STEP, help="communication step [s] (default 1e-4)")
 
 
 def obstacle_run(task):
@@ -90,7 +90,7 @@ def run(args, out):
                 note=f"EHSA / oil = {me[k] / mo[k]:.3f}")
     sec.note("The paper shows the two signals without numbers ('the similarity of both signals'). Same "
              "damping coefficients in both runs, so the difference is what the SP-EHSA adds: its inerter "
-             "(eq. (4), 12.1 kg at the shock, 6.2 kg at the wheel), its Coulomb friction (22 N at the "
+             "(eq. (4), 12.1 kg at the shock, 6.2 kg at the wheel), its Coulomb friction (27 N at the "
              "stroke) and its belt compliance.")
     fig, ax = plots.figure(1, 2, size=(7.0, 3.0))
     for r, lab in ((ehsa, "EHSA"), (oil, "oil damper")):
