@@ -374,7 +374,10 @@ def nrmsd(sim, meas, mask=None):
     meas = np.asarray(meas)
     if mask is not None:
         sim, meas = sim[mask], meas[mask]
-    return 100.0 * float(np.sqrt(np.mean((sim - meas) ** 2)) / (np.max(meas) - np.min(meas)))
+    span = float(np.max(meas) - np.min(meas))
+    if not span > 0.0:
+        raise UserError(f"NRMSD undefined: the measured signal is constant ({float(meas[0])!r})")
+    return 100.0 * float(np.sqrt(np.mean((sim - meas) ** 2)) / span)
 
 
 # ------------------------------------------------------------ synthetic records

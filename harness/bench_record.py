@@ -14,15 +14,17 @@ Format (version 1; docs/bench.md has the full description)::
 
 - Lines starting with ``#`` are comments; ``# key: value`` comments before the header
   are metadata (free keys; the harness reads ``test``, ``amplitude_m``,
-  ``frequency_Hz``, ``synthetic`` and ``truth_*``). Blank lines are ignored.
+  ``frequency_Hz``, ``synthetic`` and ``truth_*``; ``frequency_Hz`` and ``amplitude_m``
+  must be finite and > 0, ``test`` sine or triangle). Blank lines are ignored.
 - The first other line is the header: comma-separated column names, in any order.
-  Required: ``time_s`` (strictly increasing), ``displacement_m`` (stroke position,
+  Required: ``time_s`` (strictly increasing, at most 0.1 s apart), ``displacement_m`` (stroke position,
   compression from full extension, within [0, 0.040] m: add the mid-stroke offset
   0.020 m to a displacement measured about the middle), ``force_N`` (> 0 pushing the
   mounts apart, i.e. resisting compression), ``voltage_V`` (across the load, > 0 while
   compressing) and ``load_ohm`` (the resistor, > 0; may change from row to row).
   Other columns are allowed and ignored.
-- Every data row has one number per header column (finite decimal numbers).
+- Every data row has one number per header column (finite decimal numbers); neither
+  the displacement nor the force is constant over the record.
 
 ``read_record`` refuses a malformed file with a ``UserError`` whose one-line message
 names the file, the line and the column.
@@ -40,6 +42,9 @@ FORMAT = 1
 COLUMNS = ("time_s", "displacement_m", "force_N", "voltage_V", "load_ohm")
 STROKE = 0.040
 MIN_ROWS = 10
+MAX_SAMPLE_STEP = 0.1     # s: the slowest test (0.03 Hz triangle) is ~100 samples a period at 10 Hz
+TESTS = ("sine", "triangle")
+POSITIVE_META = ("amplitude_m", "frequency_Hz")
 
 
 class BenchRecord:
@@ -153,7 +158,33 @@ def read_record(path):
     if len(data) < MIN_ROWS:
         raise UserError(f"bench record {path.name}: {len(data)} data rows, at least {MIN_ROWS} needed")
     arr = np.array([r for r, _ in data])
+    dt = np.diff(arr[:, 0])
+    k = int(np.argmax(dt))
+    if dt[k] > MAX_SAMPLE_STEP:
+        raise UserError(f"{_where(path, data[k + 1][1], 'time_s')}: {dt[k]:g} s after the previous sample; "
+                        f"a record needs a sample at least every {MAX_SAMPLE_STEP:g} s")
+    for j, c in ((1, "displacement_m"), (2, "force_N")):
+        if np.ptp(arr[:, j]) == 0.0:
+            raise UserError(f"bench record {path.name}, column {c!r}: constant ({arr[0, j]!r}) in every row;"
+                            " nothing to compare a model with")
+    _check_metadata(path, meta)
     return BenchRecord(arr[:, 0], arr[:, 1], arr[:, 2], arr[:, 3], arr[:, 4], meta, path)
+
+
+def _check_metadata(path, meta):
+    """The metadata the harness reads must make sense (free keys are not checked)."""
+    test = meta.get("test")
+    if test is not None and test not in TESTS:
+        raise UserError(f"bench record {path.name}: metadata test = {test!r}; known: {', '.join(TESTS)}")
+    for key in POSITIVE_META:
+        if key in meta:
+            try:
+                val = float(meta[key])
+            except ValueError:
+                val = None
+            if val is None or not (math.isfinite(val) and val > 0.0):
+                raise UserError(f"bench record {path.name}: metadata {key} = {meta[key]!r} "
+                                "must be a finite number > 0")
 
 
 def write_record(path, rec, comments=(), digits=None):

@@ -5,31 +5,37 @@ import sys
 import time
 from pathlib import Path
 
-from harness import report, scenarios
+from harness import options, report, scenarios
 from harness.errors import UserError
+from harness.fmi_host import FmiError
 
 DEFAULT_OUT = Path("results")
 
 
-def _positive_int(text):
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
-    return n
+class _Parser(argparse.ArgumentParser):
+    """argparse, with a usage mistake reported in one line (``--help`` shows the usage)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
 
 def _common(p):
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results directory (default: results)")
     p.add_argument("--quick", action="store_true", help="reduced lengths, for a fast check")
-    p.add_argument("--jobs", type=_positive_int, default=None, help="parallel processes (default: all cores)")
+    p.add_argument("--jobs", type=options.COUNT, default=None, help="parallel processes (default: all cores)")
+
+
+def _results_dir(path):
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise UserError(f"--out {path}: cannot create the results directory ({e.strerror})") from None
+    return path
 
 
 def make_parser():
     """The argparse parser with one sub-command per scenario."""
-    parser = argparse.ArgumentParser(prog="harness", description=__doc__)
+    parser = _Parser(prog="harness", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     b = sub.add_parser("build", help="build the FMUs into fmus/")
     b.add_argument("--model", action="append", help="build only this model (repeatable)")
@@ -48,7 +54,7 @@ def make_parser():
 
 def _run_one(name, args):
     mod = scenarios.load(name)
-    args.out.mkdir(parents=True, exist_ok=True)
+    _results_dir(args.out)
     t0 = time.perf_counter()
     sec = mod.run(args, args.out)
     sec.wall_time = time.perf_counter() - t0
@@ -100,6 +106,10 @@ def main(argv=None):
         return 0
     except UserError as e:
         print(f"harness: error: {e}", file=sys.stderr)
+        return 2
+    except FmiError as e:
+        # an FMU refused a value the user chose (its message names the variable and value)
+        print("harness: error: " + " ".join(str(e).split()), file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("harness: interrupted", file=sys.stderr)

@@ -147,7 +147,9 @@ class Slave:
         return _shared_callbacks()
 
     def _failure(self, what, exc):
-        logged = "; ".join(m for s, m in self.messages if s >= 2)
+        # pythonfmu adds a generic line of its own after the FMU's message: leave it out
+        logged = "; ".join(m for s, m in self.messages
+                           if s >= 2 and not m.startswith("Fatal py exception encountered"))
         return f"{self.path.name}: {what} failed ({exc})" + (f": {logged}" if logged else "")
 
     def set(self, values):

@@ -48,7 +48,7 @@ def test_record_roundtrip(tmp_path):
 
 def test_record_columns_any_order_and_extra(tmp_path):
     lines = ["# note: x", "load_ohm,extra,voltage_V,force_N,displacement_m,time_s"]
-    lines += [f"10,7,{0.1 * k},{k},{0.02},{0.01 * k}" for k in range(12)]
+    lines += [f"10,7,{0.1 * k},{k},{0.02 + 1e-4 * k},{0.01 * k}" for k in range(12)]
     rec = read_record(_write(tmp_path, lines))
     assert len(rec) == 12 and rec.F[3] == 3.0 and rec.t[-1] == pytest.approx(0.11)
 
@@ -69,6 +69,16 @@ BAD = {
     "duplicate column": ([GOOD_HEADER + ",force_N"] + [r + ",1" for r in _rows()], ["line 1", "'force_N'"]),
     "no header": (["# only comments"], ["no header"]),
     "too short": ([GOOD_HEADER] + _rows(3), ["3 data rows"]),
+    "sample gap": ([GOOD_HEADER] + _rows()[:6] + [f"{1000 + 0.01 * k:.2f},0.0205,3.0,0.1,10" for k in range(6)],
+                   ["line 8", "'time_s'", "0.1 s"]),
+    "constant force": ([GOOD_HEADER] + [f"{0.01 * k:.2f},{0.02 + 1e-4 * k:.5f},7.5,{0.1 * k:.2f},10"
+                                        for k in range(12)], ["'force_N'", "constant"]),
+    "constant displacement": ([GOOD_HEADER] + [f"{0.01 * k:.2f},0.02,{1.0 + k},{0.1 * k:.2f},10"
+                                               for k in range(12)], ["'displacement_m'", "constant"]),
+    "unknown test": (["# test: square", GOOD_HEADER] + _rows(), ["test = 'square'", "sine"]),
+    "frequency nan": (["# frequency_Hz: nan", GOOD_HEADER] + _rows(), ["frequency_Hz = 'nan'"]),
+    "frequency zero": (["# frequency_Hz: 0", GOOD_HEADER] + _rows(), ["frequency_Hz = '0'", "> 0"]),
+    "frequency negative": (["# frequency_Hz: -3", GOOD_HEADER] + _rows(), ["frequency_Hz = '-3'"]),
 }
 
 

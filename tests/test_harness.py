@@ -4,6 +4,7 @@ handling, the co-simulation master."""
 import argparse
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -41,13 +42,40 @@ def test_fig5_damping_and_curves(tmp_path):
 
 @pytest.mark.parametrize("argv,needle", [
     (["fig5", "--amplitude", "0.5"], "--amplitude 0.5"),
+    (["fig5", "--amplitude", "abc"], "--amplitude: 'abc' is not a number"),
+    (["fig5", "--bogus"], "unrecognized arguments: --bogus"),
     (["build", "--model", "NoSuchModel"], "unknown model 'NoSuchModel'"),
+    (["fig10", "--cutoff", "nan"], "--cutoff: 'nan' is not a finite number"),
+    (["fig10", "--cutoff", "-1"], "--cutoff: -1 is outside (0, inf]"),
+    (["fig11", "--T-cu", "-1"], "--T-cu: -1 is outside [0, inf]"),
+    (["fig11", "--T-cu", "500"], "T_cu = 500.0 N.m is out of range"),     # refused by the FMU
+    (["fig14", "--seed", "-1"], "--seed: -1 is outside"),
+    (["fig16", "--duration", "-1"], "--duration: -1 is outside (0, 3600]"),
+    (["table1", "--duration", "inf"], "--duration: 'inf' is not a finite number"),
+    (["table1", "--sem", "0"], "--sem: 0 is outside [0.01, 100]"),
+    (["table1", "--quick", "--seeds", "3", "--max-seeds", "2"], "--seeds 3 must be >= 1 and <= --max-seeds 2"),
+    (["fig9", "--cycles", "0"], "--cycles: 0 is outside [1, inf]"),
+    (["fig12", "--load", "-3"], "R_load -3.0 ohm must be finite and > 0"),
+    (["fig13", "--load", "0"], "--load: 0 is outside (0, inf]"),
+    (["reproduce", "--jobs", "0"], "--jobs: 0 is outside [1, inf]"),
 ])
 def test_user_mistakes_get_one_line_and_exit_2(argv, needle, tmp_path):
     r = subprocess.run([sys.executable, "-m", "harness"] + argv + (["--out", str(tmp_path)]
                        if argv[0] != "build" else []), capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 2
     assert needle in r.stderr
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("kind", ["file", "unwritable"])
+def test_bad_results_directory_is_one_line(kind, tmp_path):
+    out = tmp_path / "a_file" if kind == "file" else Path("/proc/no_such_dir/out")
+    if kind == "file":
+        out.write_text("")
+    r = subprocess.run([sys.executable, "-m", "harness", "fig5", "--out", str(out)],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 2
+    assert "cannot create the results directory" in r.stderr
     assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 

@@ -30,8 +30,9 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize
 
-from harness import bench, plots
+from harness import bench, options, plots
 from harness.bench_record import read_record
+from harness.errors import UserError
 from harness.report import Section
 
 NAME = "fig10"
@@ -54,7 +55,7 @@ def add_arguments(parser):
                         help="dynamic record for the viscous term; repeatable (default: the "
                              "synthetic Fig. 11 records)")
     parser.add_argument("--no-viscous", action="store_true", help="skip the f_vi stage")
-    parser.add_argument("--cutoff", type=float, default=None,
+    parser.add_argument("--cutoff", type=options.POSITIVE, default=None,
                         help="low-pass of the displacement driving the model [Hz] (default 20 x test frequency)")
     parser.add_argument("--no-mask", action="store_true",
                         help="fit on every sample, reversals included")
@@ -85,6 +86,10 @@ class _Problem:
         self.masks = [bench.steady_mask(r.t, xi) if use_mask else np.ones(len(r), bool)
                       for r, xi in zip(recs, self.inputs)]
         self.scale = [float(np.var(r.F[m])) for r, m in zip(recs, self.masks)]
+        for r, sc in zip(recs, self.scale):
+            if not sc > 0.0:
+                raise UserError(f"{r.name}: the force is constant over the fitted samples; "
+                                "there is no friction to identify")
         self.cache = {}
         self.evals = 0
 

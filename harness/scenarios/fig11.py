@@ -20,7 +20,7 @@ import csv
 from pathlib import Path
 
 
-from harness import bench, plots
+from harness import bench, options, plots
 from harness.bench_record import read_record
 from harness.report import Section
 from harness.scenarios import fig10
@@ -35,10 +35,10 @@ def add_arguments(parser):
     parser.add_argument("--record", type=Path, action="append", default=None,
                         help="dynamic bench record (CSV, docs/bench.md); repeatable "
                              "(default: the synthetic 0.5, 2, 4 Hz records in data/bench)")
-    parser.add_argument("--T-cu", dest="T_cu", type=float, default=None,
+    parser.add_argument("--T-cu", dest="T_cu", type=options.NON_NEGATIVE, default=None,
                         help="Coulomb friction of the model [N.m] (default: identified on the "
                              "Fig. 10 quasi-static record)")
-    parser.add_argument("--cutoff", type=float, default=None,
+    parser.add_argument("--cutoff", type=options.POSITIVE, default=None,
                         help="low-pass of the displacement driving the model [Hz] (default 20 x test frequency)")
 
 

@@ -17,7 +17,7 @@ import csv
 
 import numpy as np
 
-from harness import bench, plots
+from harness import bench, options, plots
 from harness.errors import UserError
 from harness.report import Section
 
@@ -31,10 +31,10 @@ SWEEP = (0.0005, 0.001, 0.002, 0.003, 0.005, 0.0075, 0.010)
 
 
 def add_arguments(parser):
-    parser.add_argument("--amplitude", type=float, default=AMPLITUDE, help="sine amplitude [m]")
-    parser.add_argument("--frequency", type=float, default=FREQUENCY, help="sine frequency [Hz]")
-    parser.add_argument("--backlash", type=float, default=bench.BACKLASH, help="backlash at the stroke [m]")
-    parser.add_argument("--load", type=float, default=R_LOAD, help="load resistance [ohm]")
+    parser.add_argument("--amplitude", type=options.FINITE, default=AMPLITUDE, help="sine amplitude [m]")
+    parser.add_argument("--frequency", type=options.FINITE, default=FREQUENCY, help="sine frequency [Hz]")
+    parser.add_argument("--backlash", type=options.FINITE, default=bench.BACKLASH, help="backlash at the stroke [m]")
+    parser.add_argument("--load", type=options.FINITE, default=R_LOAD, help="load resistance [ohm]")
 
 
 def pair(amp, freq, backlash, R, cycles=3):

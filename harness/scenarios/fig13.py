@@ -12,7 +12,7 @@ might reconcile the paper's ratio 2.5 / 0.4 = 6.25 with the model's 16.
 
 import csv
 
-from harness import bench, calibration, plots
+from harness import bench, calibration, options, plots
 from harness.report import Section
 
 NAME = "fig13"
@@ -22,7 +22,7 @@ TITLE = "Fig. 13: prototype power, sine 5 mm 1 Hz and 10 mm 2 Hz, and the genera
 def add_arguments(parser):
     parser.add_argument("--reading", choices=sorted(calibration.READINGS), default=calibration.READING,
                         help="how the paper's 0.4 W / 2.5 W are read (default: both peaks)")
-    parser.add_argument("--load", type=float, default=calibration.R_LOAD,
+    parser.add_argument("--load", type=options.POSITIVE, default=calibration.R_LOAD,
                         help="load resistance assumed for Fig. 13 [ohm] (default 10)")
 
 

@@ -11,7 +11,7 @@ import csv
 
 import numpy as np
 
-from harness import plots, system
+from harness import options, plots, system
 from harness.errors import UserError
 from harness.report import Section
 from harness.scenarios.table1 import run_cell
@@ -25,8 +25,8 @@ QUICK_DURATION = 4.0
 
 
 def add_arguments(parser):
-    parser.add_argument("--seed", type=int, default=1, help="road seed (default 1)")
-    parser.add_argument("--duration", type=float, default=None,
+    parser.add_argument("--seed", type=options.SEED, default=1, help="road seed (default 1)")
+    parser.add_argument("--duration", type=options.FINITE, default=None,
                         help=f"time shown [s] (default {DURATION:g}; quick {QUICK_DURATION:g})")
 
 

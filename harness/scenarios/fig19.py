@@ -27,7 +27,7 @@ from fmu_src.battery import coupling, ocv
 from fmu_src.battery.params import DEFAULTS as BATTERY_DEFAULTS
 from fmu_src.sp_ehsa import drivetrain, generator
 from fmu_src.sp_ehsa.params import parameter_set
-from harness import plots
+from harness import options, plots
 from harness.pair import run_pair
 from harness.report import Section
 
@@ -250,7 +250,7 @@ def step_differences(res, ref):
 
 # ------------------------------------------------------------------ scenario
 def add_arguments(parser):
-    parser.add_argument("--long-capacity", type=float, default=None,
+    parser.add_argument("--long-capacity", type=options.FINITE, default=None,
                         help="scaled capacity Q_nom [A.h] of the long (Fig. 19a) run")
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from fmu_src.sp_ehsa import drivetrain, generator
 from fmu_src.sp_ehsa.params import parameter_set
-from harness import plots
+from harness import options, plots
 from harness.drive import drive, sine
 from harness.report import Section
 
@@ -31,8 +31,8 @@ H = 1e-3
 
 
 def add_arguments(parser):
-    parser.add_argument("--amplitude", type=float, default=AMPLITUDE, help="sine amplitude [m]")
-    parser.add_argument("--frequency", type=float, default=FREQUENCY, help="sine frequency [Hz]")
+    parser.add_argument("--amplitude", type=options.FINITE, default=AMPLITUDE, help="sine amplitude [m]")
+    parser.add_argument("--frequency", type=options.FINITE, default=FREQUENCY, help="sine frequency [Hz]")
 
 
 def _fit(t, f, amp, w, x0):

@@ -22,7 +22,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 import numpy as np
 
 from fmu_src.sp_ehsa import drivetrain, generator
-from harness import bench, plots
+from harness import bench, options, plots
 from harness.errors import UserError
 from harness.report import Section
 
@@ -40,9 +40,9 @@ TOL_PCT = 3.0        # c fitted vs eq. (5) at 10 mm 0.5 Hz
 
 
 def add_arguments(parser):
-    parser.add_argument("--backlash", type=float, default=bench.BACKLASH,
+    parser.add_argument("--backlash", type=options.FINITE, default=bench.BACKLASH,
                         help=f"backlash of the simulated prototype [m] (default {bench.BACKLASH:g})")
-    parser.add_argument("--cycles", type=int, default=None, help="analysed periods per run (default 3, quick 1)")
+    parser.add_argument("--cycles", type=options.COUNT, default=None, help="analysed periods per run (default 3, quick 1)")
 
 
 def run_case(task):
@@ -113,9 +113,7 @@ def matrix(quick):
 def run(args, out):
     if not (0.0 <= args.backlash <= 0.01):
         raise UserError(f"--backlash {args.backlash!r} m must be in [0, 0.01]")
-    cycles = args.cycles or (1 if args.quick else 3)
-    if cycles < 1:
-        raise UserError(f"--cycles {cycles!r} must be >= 1")
+    cycles = args.cycles if args.cycles is not None else (1 if args.quick else 3)
     jobs = args.jobs or os.cpu_count() or 1
     params = bench.bench_params(backlash=args.backlash)   # calibrates once, here
     amps, freqs, loads = matrix(args.quick)

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from harness import plots, sweep, system
+from harness import options, plots, sweep, system
 from harness.errors import UserError
 from harness.report import Section
 
@@ -51,15 +51,15 @@ QUICK = {"duration": 6.0, "seeds": 2, "max_seeds": 2}   # no SEM target: a fast 
 
 
 def add_arguments(parser):
-    parser.add_argument("--duration", type=float, default=None,
+    parser.add_argument("--duration", type=options.real(0.0, 3600.0, lo_open=True), default=None,
                         help=f"measurement time per seed [s] (default {DURATION:g}; quick {QUICK['duration']:g})")
-    parser.add_argument("--seeds", type=int, default=None,
+    parser.add_argument("--seeds", type=options.COUNT, default=None,
                         help=f"seeds per cell to start with (default {SEEDS}; quick {QUICK['seeds']})")
-    parser.add_argument("--max-seeds", type=int, default=None,
+    parser.add_argument("--max-seeds", type=options.COUNT, default=None,
                         help=f"most seeds per cell while the SEM is above --sem (default {MAX_SEEDS})")
-    parser.add_argument("--sem", type=float, default=SEM_TARGET,
+    parser.add_argument("--sem", type=options.real(0.01, 100.0), default=SEM_TARGET,
                         help="target relative standard error of the mean power [%%] (default 2)")
-    parser.add_argument("--step", type=float, default=system.STEP, help="communication step [s] (default 1e-3)")
+    parser.add_argument("--step", type=options.FINITE, default=system.STEP, help="communication step [s] (default 1e-3)")
     parser.add_argument("--scheduler", default=None,
                         help="Dask scheduler address (tcp://host:8786): run the cells on that cluster")
 

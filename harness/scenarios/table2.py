@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from harness import plots, sweep, system
+from harness import options, plots, sweep, system
 from harness.errors import UserError
 from harness.report import Section
 
@@ -43,8 +43,8 @@ X_OBSTACLE = 2.0                # m, RoadProfile default
 
 
 def add_arguments(parser):
-    parser.add_argument("--step", type=float, default=system.STEP, help="communication step [s] (default 1e-3)")
-    parser.add_argument("--wheel-radius", type=float, default=WHEEL_RADIUS,
+    parser.add_argument("--step", type=options.FINITE, default=system.STEP, help="communication step [s] (default 1e-3)")
+    parser.add_argument("--wheel-radius", type=options.FINITE, default=WHEEL_RADIUS,
                         help="wheel radius of the rigid-wheel variant [m] (default 0.30)")
 
 
