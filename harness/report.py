@@ -3,6 +3,7 @@
 
 import csv
 import math
+import os
 from pathlib import Path
 
 
@@ -92,7 +93,8 @@ def section_markdown(sec, base=Path(".")):
                          f"{_tol(r)} | {r.verdict} | {r.note} |")
         lines.append("")
     for fig in sec.figures:
-        rel = Path(fig).relative_to(base) if Path(fig).is_absolute() else Path(fig)
+        # links relative to the directory the Markdown file is written to (``base``)
+        rel = Path(os.path.relpath(Path(fig).resolve(), Path(base).resolve()))
         lines += [f"![{sec.name}]({rel.as_posix()})", ""]
     for n in sec.notes:
         lines += [n, ""]

@@ -161,3 +161,17 @@ def test_system_refuses_inconsistent_inputs():
             s.run(0.01, 1e-3, inputs={"a.nothing": [0.0] * 10})
         with pytest.raises(ValueError, match="not a permutation"):
             s.set_order(["a"])
+
+
+def test_report_images_resolve_from_the_report_with_a_relative_out(tmp_path):
+    """`--out results` (relative, the default): the Markdown's image links must point at
+    the plots relative to the Markdown file itself."""
+    import re
+    r = subprocess.run([sys.executable, "-m", "harness", "fig5", "--quick", "--out", "res"],
+                       capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr[-500:]
+    md = tmp_path / "res" / "fig5.md"
+    links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md.read_text())
+    assert links, "no image in the section"
+    for link in links:
+        assert (md.parent / link).is_file(), link
