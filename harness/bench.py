@@ -191,7 +191,9 @@ class BenchRun:
         ``c_energy`` = absorbed energy / integral of v^2 (the damping of a linear damper
         dissipating as much; includes friction and backlash); ``c_fit``, ``F_fric_fit``,
         ``m_fit``: least squares F = c v + F_c sign(v) + m a + F0 on the samples with
-        |v| > FIT_MIN_SPEED v_peak (friction separated from the damping)."""
+        |v| > FIT_MIN_SPEED v_peak (friction separated from the damping). On a triangle
+        |v| is constant and a = 0 there, so c v, F_c sign(v) and m a cannot be told apart:
+        the three are None (use ``c_energy``)."""
         m = self.motion
         t = self.w("t_mid")
         v = self.w("v")
@@ -204,9 +206,13 @@ class BenchRun:
         # regression F = c v + F_c sign(v) + m a + F0 away from the reversals
         # (|v| > FIT_MIN_SPEED v_peak), where friction reverses and the backlash is crossed
         keep = np.abs(v) > FIT_MIN_SPEED * m.v_peak
-        A = np.c_[v, np.sign(v), a, np.ones_like(t)][keep]
-        coef, *_ = np.linalg.lstsq(A, F[keep], rcond=None)
-        resid = F[keep] - A @ coef
+        if m.kind == "sine":
+            A = np.c_[v, np.sign(v), a, np.ones_like(t)][keep]
+            coef, *_ = np.linalg.lstsq(A, F[keep], rcond=None)
+            coef = [float(c) for c in coef]
+            fit_rms = float(np.sqrt(np.mean((F[keep] - A @ np.array(coef)) ** 2)))
+        else:
+            coef, fit_rms = [None, None, None], None
         audit = (self.delta("E_mech") - self.delta("E_elec") - self.delta("E_loss")
                  - self.delta("E_stored"))
         P = self.w("P_elec")
@@ -215,10 +221,10 @@ class BenchRun:
             "F_max": float(np.max(F)),
             "F_min": float(np.min(F)),
             "c_energy": e_mech / v2,
-            "c_fit": float(coef[0]),
-            "F_fric_fit": float(coef[1]),
-            "m_fit": float(coef[2]),
-            "fit_rms": float(np.sqrt(np.mean(resid ** 2))),
+            "c_fit": coef[0],
+            "F_fric_fit": coef[1],
+            "m_fit": coef[2],
+            "fit_rms": fit_rms,
             "P_elec_mean": self.delta("E_elec") / T,
             "P_elec_peak": float(np.max(P)),
             "P_mech_mean": e_mech / T,

@@ -266,3 +266,14 @@ def test_cli_prints_one_line_for_a_bad_record(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
     assert len(err) == 1 and "'voltage_V'" in err[0] and "Traceback" not in err[0]
+
+
+def test_triangle_gives_no_regression_damping():
+    """On a triangle |v| is constant away from the corners: c v and the Coulomb force
+    F_c sign(v) are collinear, so no c_fit is reported. The energy damping still is, and
+    it exceeds eq. (5), the electrical part alone, because friction adds to it."""
+    from fmu_src.sp_ehsa import generator
+    r = bench.run_test("triangle", 0.01, 1.0, 10.0, cycles=1)
+    m = r.metrics()
+    assert m["c_fit"] is None and m["F_fric_fit"] is None and m["m_fit"] is None
+    assert m["c_energy"] > generator.c_eq(r.params, 10.0) > 0.0

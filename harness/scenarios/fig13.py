@@ -10,6 +10,7 @@ paper's numbers, the calibration's result, and the check of every hypothesis tha
 might reconcile the paper's ratio 2.5 / 0.4 = 6.25 with the model's 16.
 """
 
+import argparse
 import csv
 
 from harness import bench, calibration, options, plots
@@ -19,9 +20,20 @@ NAME = "fig13"
 TITLE = "Fig. 13: prototype power, sine 5 mm 1 Hz and 10 mm 2 Hz, and the generator calibration"
 
 
+def _reading(text):
+    """A key of ``calibration.READINGS``; spaces do not matter ("mean-a,peak-b")."""
+    keys = {k.replace(" ", ""): k for k in calibration.READINGS}
+    key = keys.get(text.replace(" ", ""))
+    if key is None:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not one of: {', '.join(repr(k.replace(' ', '')) for k in sorted(calibration.READINGS))}")
+    return key
+
+
 def add_arguments(parser):
-    parser.add_argument("--reading", choices=sorted(calibration.READINGS), default=calibration.READING,
-                        help="how the paper's 0.4 W / 2.5 W are read (default: both peaks)")
+    parser.add_argument("--reading", type=_reading, default=calibration.READING,
+                        help="how the paper's 0.4 W / 2.5 W are read: peak (default: both peaks), mean, "
+                             "mean-a,peak-b or peak-a,mean-b (test a = 5 mm 1 Hz, b = 10 mm 2 Hz)")
     parser.add_argument("--load", type=options.POSITIVE, default=calibration.R_LOAD,
                         help="load resistance assumed for Fig. 13 [ohm] (default 10)")
 

@@ -204,6 +204,10 @@ def run(args, out):
         rr = [r for r in rr if r["c_fit"] > 0]        # (a negative fit cannot show on a log axis)
         ax[0][0].loglog([r["R"] for r in rr], [r["c_fit"] for r in rr], "o", ms=3, alpha=0.6,
                         label=f"fitted, {Aa * 1e3:g} mm")
+    hidden = [r for r in mat if not r["c_fit"] > 0]
+    if hidden:
+        ax[0][0].text(0.02, 0.02, f"{len(hidden)} runs with a fit <= 0 not shown (backlash, see notes)",
+                      transform=ax[0][0].transAxes, fontsize=7)
     ax[0][0].set_xlabel("load [ohm]")
     ax[0][0].set_ylabel("damping [N.s/m]")
     ax[0][0].set_title("a) regression damping vs eq. (5), every run")
