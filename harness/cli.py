@@ -97,7 +97,8 @@ def main(argv=None):
                                                + ["--out", str(args.out)]
                                                + (["--jobs", str(args.jobs)] if args.jobs else []))
                 sections.append(_run_one(name, sub))
-            path = report.write_report(sections, args.out, time.perf_counter() - t0, args.quick)
+            path = report.write_report(sections, args.out, time.perf_counter() - t0, args.quick,
+                                       scenarios.WITHOUT_RESULTS)
             print(f"\nreport: {path}  ({time.perf_counter() - t0:.1f} s)")
             return 0
         sec = _run_one(args.command, args)

@@ -122,8 +122,10 @@ def write_rows_csv(sec, path):
             w.writerow([r.quantity, r.paper, r.ours, r.unit, r.deviation[1], _tol(r), r.verdict, r.note])
 
 
-def write_report(sections, out_dir, total_time, quick):
-    """results/report.md with every section, in order."""
+def write_report(sections, out_dir, total_time, quick, without_results=()):
+    """results/report.md with every section, in order; ``without_results`` lists
+    (figure, what it shows, where the project has it) for the paper's figures that have
+    nothing to compute."""
     out_dir = Path(out_dir)
     parts = ["# SP-EHSA: the paper's validations, reproduced", "",
              f"Mode: {'quick (reduced lengths)' if quick else 'full'}; total wall time {total_time:.1f} s.",
@@ -132,6 +134,11 @@ def write_report(sections, out_dir, total_time, quick):
              "paper gives no number, the 'paper' column holds the reference the row is checked "
              "against (the paper's equation with our parameters, a finer step, ...), and the note "
              "says which.", ""]
+    parts += ["Sections: " + "; ".join(sec.title.split(":")[0] for sec in sections) + ".", ""]
+    if without_results:
+        parts += ["Figures of the paper with no result to compute (diagrams and photographs):", ""]
+        parts += [f"- {fig}: {what}. Here: {where}." for fig, what, where in without_results]
+        parts.append("")
     for sec in sections:
         parts.append(section_markdown(sec, out_dir))
     path = out_dir / "report.md"

@@ -175,3 +175,20 @@ def test_report_images_resolve_from_the_report_with_a_relative_out(tmp_path):
     assert links, "no image in the section"
     for link in links:
         assert (md.parent / link).is_file(), link
+
+
+def test_every_figure_of_the_paper_is_accounted_for(tmp_path):
+    """Figs. 1-19 and Tables I-II: each is either a scenario that reproduce runs or listed
+    as having nothing to compute, and the report names the latter."""
+    import re
+    from harness import report, scenarios
+    covered = {int(n[3:]) for n in scenarios.ORDER if n.startswith("fig")}
+    for fig, _, _ in scenarios.WITHOUT_RESULTS:
+        a, _, b = fig.removeprefix("Fig. ").partition("-")
+        covered |= set(range(int(a), int(b or a) + 1))
+    assert covered == set(range(1, 20))
+    assert {"table1", "table2"} <= set(scenarios.ORDER)
+    sec = report.Section("fig5", "Fig. 5: x", "cmd", "params")
+    text = report.write_report([sec], tmp_path, 1.0, True, scenarios.WITHOUT_RESULTS).read_text()
+    assert "Sections: Fig. 5." in text
+    assert re.search(r"- Fig\. 18: energy-management circuit", text)
