@@ -10,19 +10,31 @@ its outputs. Inputs that no instance drives can be prescribed as one value per s
 costs little beyond the FMUs themselves.
 """
 
+from operator import itemgetter
+
 import numpy as np
 
 from harness.fmi_host import Slave
 
 
-def _set_inputs(inp, values, k):
-    """Write an instance's inputs for step k: connected outputs from ``values``, then
-    the prescribed values of step k."""
-    port, src, given = inp
+def _getter(slots):
+    """``f(buf)`` -> the tuple of ``buf`` at ``slots`` (C speed; any length)."""
+    if len(slots) > 1:
+        return itemgetter(*slots)
+    if len(slots) == 1:
+        i = slots[0]
+        return lambda buf: (buf[i],)
+    return lambda buf: ()
+
+
+def _set_inputs(inp, buf, k):
+    """Write an instance's inputs for step k: connected outputs from the flat output
+    list ``buf``, then the prescribed values of step k."""
+    port, get, given = inp
     if given:
-        port.set([values[s][j] for s, j in src] + [g[k] for g in given])
+        port.set(get(buf) + tuple(g[k] for g in given))
     else:
-        port.set([values[s][j] for s, j in src])
+        port.set(get(buf))
 
 
 class System:
@@ -63,6 +75,9 @@ class System:
         return inst, var
 
     def _prepare(self, record, prescribed):
+        """The stepping plan. Every output any connection or record needs lives in one
+        flat list (``self._size`` values, instance by instance in stepping order); an
+        input port reads its values from it with an ``itemgetter`` made once."""
         outs = {n: [] for n in self.order}
         for s, sv, _, _ in self.connections:
             if sv not in outs[s]:
@@ -71,8 +86,15 @@ class System:
             inst, var = self._split(name)
             if var not in outs[inst]:
                 outs[inst].append(var)
-        self._out_names = outs
-        self._out_ports = {n: self.slaves[n].port(outs[n]) for n in self.order if outs[n]}
+        offset, size = {}, 0
+        for n in self.order:
+            offset[n] = size
+            size += len(outs[n])
+        self._size = size
+
+        def slot(inst, var):
+            return offset[inst] + outs[inst].index(var)
+
         driven = {(d, dv) for _, _, d, dv in self.connections}
         given = {}
         for name, values in prescribed.items():
@@ -80,16 +102,17 @@ class System:
             if (inst, var) in driven:
                 raise ValueError(f"{name} is connected; it cannot also be prescribed")
             given.setdefault(inst, []).append((var, values))
-        self._in = {}
+        self._plan = []
         for n in self.order:
             conns = [(s, sv, dv) for s, sv, d, dv in self.connections if d == n]
             mine = given.get(n, [])
+            inp = None
             if conns or mine:
                 port = self.slaves[n].port([dv for _, _, dv in conns] + [v for v, _ in mine])
-                src = [(s, outs[s].index(sv)) for s, sv, _ in conns]
-                self._in[n] = (port, src, [vals for _, vals in mine])
-        self._rec = [(name.split(".", 1)[0], outs[name.split(".", 1)[0]].index(name.split(".", 1)[1]))
-                     for name in record]
+                inp = (port, _getter([slot(s, sv) for s, sv, _ in conns]), [vals for _, vals in mine])
+            out = self.slaves[n].port(outs[n]) if outs[n] else None
+            self._plan.append((inp, self.slaves[n], out, offset[n], offset[n] + len(outs[n])))
+        self._rec = _getter([slot(*self._split(name)) for name in record])
         self._ready = True
 
     def run(self, t_end, h, record=(), scheme="gauss-seidel", progress=None, inputs=None,
@@ -113,38 +136,39 @@ class System:
         if every < 1:
             raise ValueError(f"every = {every}: record every >= 1 steps")
         self._prepare(list(record), prescribed)
-        values = {n: (p.get() if p is not None else []) for n, p in
-                  ((n, self._out_ports.get(n)) for n in self.order)}
-        # one row per instance, in stepping order: what it reads, its FMU, what it publishes
-        plan = [(n, self._in.get(n), self.slaves[n], self._out_ports.get(n)) for n in self.order]
-        recs = self._rec
+        buf = [0.0] * self._size
+        for _, _, out, a, b in self._plan:
+            if out is not None:
+                buf[a:b] = out.get()
+        plan, rec_get = self._plan, self._rec
         first = self.slaves[self.order[0]]
         rows, t = [], []
         jacobi = scheme == "jacobi"
         for k in range(n_steps):
             if jacobi:
                 # every input from the start-of-step outputs: set them all, then step all
-                for _, inp, _, _ in plan:
+                for inp, _, _, _, _ in plan:
                     if inp is not None:
-                        _set_inputs(inp, values, k)
-                for _, _, slave, _ in plan:
+                        _set_inputs(inp, buf, k)
+                for _, slave, _, _, _ in plan:
                     slave.step(h)
-                for n, _, _, out in plan:
+                for _, _, out, a, b in plan:
                     if out is not None:
-                        values[n] = out.get()
+                        buf[a:b] = out.get()
             else:
-                for n, inp, slave, out in plan:
+                for inp, slave, out, a, b in plan:
                     if inp is not None:
-                        _set_inputs(inp, values, k)
+                        _set_inputs(inp, buf, k)
                     slave.step(h)
                     if out is not None:
-                        values[n] = out.get()
+                        buf[a:b] = out.get()
             if (k + 1) % every == 0:
-                rows.append([values[s][j] for s, j in recs])
+                rows.append(rec_get(buf))
                 t.append(first.t)
             if progress is not None:
                 progress(k + 1, n_steps)
-        rec = np.array(rows, dtype=float).reshape(len(rows), len(recs))
+        n_rec = len(record)
+        rec = np.array(rows, dtype=float).reshape(len(rows), n_rec)
         t = np.array(t, dtype=float)
         res = {"t": t}
         for j, name in enumerate(record):
