@@ -240,8 +240,9 @@ def run_test(kind, amplitude, frequency, R_load, params=None, cycles=3, settle=1
              offset=OFFSET, outputs=OUTPUTS, **wave_kw):
     """One bench test on the FMU. ``params`` defaults to ``bench_params()``."""
     motion = waveform(kind, amplitude, frequency, offset, **wave_kw)
-    if not (R_load > 0.0 and math.isfinite(R_load)):
-        raise UserError(f"R_load {R_load!r} ohm must be finite and > 0 (short circuit: {SHORT_CIRCUIT:g})")
+    if not (0.0 < R_load <= OPEN_CIRCUIT):
+        raise UserError(f"R_load {R_load!r} ohm must be in (0, {OPEN_CIRCUIT:g}] "
+                        f"(short circuit: {SHORT_CIRCUIT:g}, open: {OPEN_CIRCUIT:g})")
     params = bench_params() if params is None else params
     t_end = (settle + cycles) / frequency
     n = int(round(t_end / h))

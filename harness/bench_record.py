@@ -160,9 +160,9 @@ def read_record(path):
     arr = np.array([r for r, _ in data])
     dt = np.diff(arr[:, 0])
     k = int(np.argmax(dt))
-    if dt[k] > MAX_SAMPLE_STEP:
+    if dt[k] > MAX_SAMPLE_STEP * (1.0 + 1e-6):      # times written as k * 0.1 round above 0.1
         raise UserError(f"{_where(path, data[k + 1][1], 'time_s')}: {dt[k]:g} s after the previous sample; "
-                        f"a record needs a sample at least every {MAX_SAMPLE_STEP:g} s")
+                        f"a record needs a sample at least every {MAX_SAMPLE_STEP:g} s (10 Hz)")
     for j, c in ((1, "displacement_m"), (2, "force_N")):
         if np.ptp(arr[:, j]) == 0.0:
             raise UserError(f"bench record {path.name}, column {c!r}: constant ({arr[0, j]!r}) in every row;"

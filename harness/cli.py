@@ -1,6 +1,7 @@
 """Command line: ``python -m harness {build, reproduce, <scenario>} ...``."""
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -92,7 +93,6 @@ def main(argv=None):
             t0 = time.perf_counter()
             sections = []
             for name in scenarios.ORDER:
-                mod = scenarios.load(name)
                 sub = make_parser().parse_args([name] + (["--quick"] if args.quick else [])
                                                + ["--out", str(args.out)]
                                                + (["--jobs", str(args.jobs)] if args.jobs else []))
@@ -109,7 +109,10 @@ def main(argv=None):
         print(f"harness: error: {e}", file=sys.stderr)
         return 2
     except FmiError as e:
-        # an FMU refused a value the user chose (its message names the variable and value)
+        # mostly an FMU refusing a value the user chose (its message names the variable
+        # and the value); HARNESS_DEBUG=1 shows the traceback of anything else
+        if os.environ.get("HARNESS_DEBUG"):
+            raise
         print("harness: error: " + " ".join(str(e).split()), file=sys.stderr)
         return 2
     except KeyboardInterrupt:

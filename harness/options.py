@@ -11,8 +11,8 @@ import math
 
 def real(lo=None, hi=None, lo_open=False, hi_open=False):
     """A finite float in [lo, hi] (open ends where asked; None: unbounded)."""
-    lo_s = "(" if lo_open else "["
-    hi_s = ")" if hi_open else "]"
+    lo_s = "(" if lo_open or lo is None else "["
+    hi_s = ")" if hi_open or hi is None else "]"
     span = f"{lo_s}{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}{hi_s}"
 
     def parse(text):
@@ -40,7 +40,7 @@ def integer(lo=None, hi=None):
             raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
         if (lo is not None and n < lo) or (hi is not None and n > hi):
             raise argparse.ArgumentTypeError(
-                f"{text} is outside [{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]")
+                f"{text} is outside {'(-inf' if lo is None else f'[{lo}'}, {'inf)' if hi is None else f'{hi}]'}")
         return n
 
     parse.__name__ = "integer"

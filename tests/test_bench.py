@@ -94,6 +94,16 @@ def test_record_reader_refuses_malformed(tmp_path, case):
         assert piece in msg, (case, msg)
 
 
+def test_record_sampled_at_the_slowest_rate_is_accepted(tmp_path):
+    """10 Hz is the slowest sampling accepted; times written as k * 0.1 differ by a hair
+    more than 0.1 s in binary and must still pass, 0.15 s must not."""
+    rows = [f"{0.1 * k:.1f},{0.02 + 1e-4 * k:.5f},{1.0 + k},{0.1 * k:.2f},10" for k in range(40)]
+    assert len(read_record(_write(tmp_path, [GOOD_HEADER] + rows))) == 40
+    slow = [f"{0.15 * k:.2f},{0.02 + 1e-4 * k:.5f},{1.0 + k},{0.1 * k:.2f},10" for k in range(40)]
+    with pytest.raises(UserError, match="0.15 s after the previous sample"):
+        read_record(_write(tmp_path, [GOOD_HEADER] + slow, "slow.csv"))
+
+
 def test_record_missing_file(tmp_path):
     with pytest.raises(UserError, match="no such file"):
         read_record(tmp_path / "nope.csv")

@@ -46,18 +46,18 @@ def test_fig5_damping_and_curves(tmp_path):
     (["fig5", "--bogus"], "unrecognized arguments: --bogus"),
     (["build", "--model", "NoSuchModel"], "unknown model 'NoSuchModel'"),
     (["fig10", "--cutoff", "nan"], "--cutoff: 'nan' is not a finite number"),
-    (["fig10", "--cutoff", "-1"], "--cutoff: -1 is outside (0, inf]"),
-    (["fig11", "--T-cu", "-1"], "--T-cu: -1 is outside [0, inf]"),
+    (["fig10", "--cutoff", "-1"], "--cutoff: -1 is outside (0, inf)"),
+    (["fig11", "--T-cu", "-1"], "--T-cu: -1 is outside [0, inf)"),
     (["fig11", "--T-cu", "500"], "T_cu = 500.0 N.m is out of range"),     # refused by the FMU
     (["fig14", "--seed", "-1"], "--seed: -1 is outside"),
     (["fig16", "--duration", "-1"], "--duration: -1 is outside (0, 3600]"),
     (["table1", "--duration", "inf"], "--duration: 'inf' is not a finite number"),
     (["table1", "--sem", "0"], "--sem: 0 is outside [0.01, 100]"),
     (["table1", "--quick", "--seeds", "3", "--max-seeds", "2"], "--seeds 3 must be >= 1 and <= --max-seeds 2"),
-    (["fig9", "--cycles", "0"], "--cycles: 0 is outside [1, inf]"),
-    (["fig12", "--load", "-3"], "R_load -3.0 ohm must be finite and > 0"),
-    (["fig13", "--load", "0"], "--load: 0 is outside (0, inf]"),
-    (["reproduce", "--jobs", "0"], "--jobs: 0 is outside [1, inf]"),
+    (["fig9", "--cycles", "0"], "--cycles: 0 is outside [1, inf)"),
+    (["fig12", "--load", "-3"], "R_load -3.0 ohm must be in (0, 1e+09]"),
+    (["fig13", "--load", "0"], "--load: 0 is outside (0, inf)"),
+    (["reproduce", "--jobs", "0"], "--jobs: 0 is outside [1, inf)"),
 ])
 def test_user_mistakes_get_one_line_and_exit_2(argv, needle, tmp_path):
     r = subprocess.run([sys.executable, "-m", "harness"] + argv + (["--out", str(tmp_path)]
