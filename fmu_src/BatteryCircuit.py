@@ -33,7 +33,7 @@ def _params(s):
 
 VARIABLES = (
     Var("i_in", "input", "A", "current delivered by the bridge rectifier into the DC link (SpEhsa.i_dc), >= 0",
-        0.0),
+        0.0, lo=0.0),
     Var("v_bus", "output", "V", "DC-link (capacitor) voltage, end of step (SpEhsa.v_bus)", getter=_ph("v")),
     Var("v_batt", "output", "V", "battery terminal voltage, end of step", getter=_ph("v_t")),
     Var("u_oc", "output", "V", "battery open-circuit voltage U_oc(soc), end of step", getter=_ph("U")),

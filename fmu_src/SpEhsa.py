@@ -37,8 +37,9 @@ def _params(s):
 VARIABLES = (
     Var("x", "input", "m", "stroke: compression from full extension (0 extended, stroke compressed)", 0.02),
     Var("v", "input", "m/s", "stroke velocity dx/dt, compression positive", 0.0),
-    Var("R_load", "input", "Ohm", "external load resistance (load_mode 1)", 5.0),
-    Var("v_bus", "input", "V", "DC-bus voltage behind the bridge rectifier (load_mode 2)", 12.0),
+    Var("R_load", "input", "Ohm", "external load resistance (load_mode 1), > 0; 1e9 is an open circuit",
+        5.0, lo=0.0, hi=R_LOAD_MAX),
+    Var("v_bus", "input", "V", "DC-bus voltage behind the bridge rectifier (load_mode 2)", 12.0, lo=0.0),
     Var("F", "output", "N", "force on the mounts, > 0 pushing them apart (see output_mode)",
         getter=_ph("F_out")),
     Var("F_end", "output", "N", "force on the mounts at the end of the step", getter=_ph("F_end")),

@@ -276,3 +276,16 @@ def test_long_step_is_warned_once(spehsa_fmu):
         assert len(msgs) == 1
     finally:
         s.free()
+
+
+def test_input_ranges_are_declared_where_the_slaves_check_them():
+    """A host sees in the model description the input ranges the slaves enforce:
+    SpEhsa R_load in [0, 1e9] (0 itself refused, see above), v_bus >= 0; BatteryCircuit
+    i_in >= 0 (the bridge only delivers current)."""
+    from fmu_src.SpEhsa import R_LOAD_MAX
+    spehsa = {v.name: v for v in read_model_description(str(build.FMUS / "SpEhsa.fmu")).modelVariables}
+    assert float(spehsa["R_load"].min) == 0.0 and float(spehsa["R_load"].max) == R_LOAD_MAX
+    assert float(spehsa["v_bus"].min) == 0.0 and spehsa["v_bus"].max is None
+    assert spehsa["x"].min is None and spehsa["v"].max is None     # any stroke, any speed
+    bat = {v.name: v for v in read_model_description(str(build.FMUS / "BatteryCircuit.fmu")).modelVariables}
+    assert float(bat["i_in"].min) == 0.0

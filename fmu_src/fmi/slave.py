@@ -30,12 +30,15 @@ class Var:
     """A non-parameter variable: name, causality, unit, description, start, getter.
 
     ``getter`` is a function of the slave returning the value (outputs and
-    calculated parameters); inputs are plain attributes of the slave.
+    calculated parameters); inputs are plain attributes of the slave. ``lo``/``hi``
+    (inclusive; infinite: none) go into the model description as min/max, so a host
+    can see the range the slave accepts (the slave checks it itself).
     """
 
-    __slots__ = ("name", "causality", "unit", "description", "start", "getter", "kind")
+    __slots__ = ("name", "causality", "unit", "description", "start", "getter", "kind", "lo", "hi")
 
-    def __init__(self, name, causality, unit, description, start=None, getter=None, kind="real"):
+    def __init__(self, name, causality, unit, description, start=None, getter=None, kind="real",
+                 lo=-math.inf, hi=math.inf):
         self.name = name
         self.causality = causality
         self.unit = unit
@@ -43,6 +46,8 @@ class Var:
         self.start = start
         self.getter = getter
         self.kind = kind
+        self.lo = lo
+        self.hi = hi
 
 
 class PhysicsSlave(Fmi2Slave):
@@ -89,7 +94,7 @@ class PhysicsSlave(Fmi2Slave):
         for p in cls.TABLE:
             out[p.name] = (p.unit, p.lo, p.hi)
         for v in cls.VARIABLES:
-            out[v.name] = (v.unit, -math.inf, math.inf)
+            out[v.name] = (v.unit, v.lo, v.hi)
         return out
 
     # -------------------------------------------------------------- lifecycle
