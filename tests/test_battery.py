@@ -6,7 +6,6 @@ Coupled runs with SpEhsa are in test_fig19.py.
 import math
 import struct
 import zipfile
-import xml.etree.ElementTree as ET
 
 import pytest
 from fmpy import read_model_description
@@ -300,14 +299,8 @@ def test_fmu_is_valid_and_fresh():
 
 
 def test_fmu_interface_contract():
-    with zipfile.ZipFile(FMU) as zf:
-        root = ET.fromstring(zf.read("modelDescription.xml"))
-    defined = {u.get("name") for u in root.iter("Unit")}
-    for sv in root.iter("ScalarVariable"):
-        assert sv.get("description"), sv.get("name")
-        real = sv.find("Real")
-        if real is not None:
-            assert real.get("unit") in defined, sv.get("name")
+    """Names, causalities and units other FMUs and users depend on (units defined and
+    descriptions present: tests/test_fmi.py, for every FMU)."""
     md = read_model_description(str(FMU))
     v = {x.name: x for x in md.modelVariables}
     contract = {"i_in": ("input", "A"), "v_bus": ("output", "V"), "v_batt": ("output", "V"),
