@@ -15,7 +15,7 @@ from fmu_src.sp_ehsa import drivetrain, generator
 from harness import bench, calibration
 from harness.bench_record import BenchRecord, read_record, write_record
 from harness.errors import UserError
-from harness.scenarios import fig9, fig10, fig12
+from harness.scenarios import fig9, fig10, fig11, fig12, fig13
 
 DATA = fig10.DATA
 
@@ -287,3 +287,31 @@ def test_triangle_gives_no_regression_damping():
     m = r.metrics()
     assert m["c_fit"] is None and m["F_fric_fit"] is None and m["m_fit"] is None
     assert m["c_energy"] > generator.c_eq(r.params, 10.0) > 0.0
+
+
+def test_fig11_nrmsd_beside_the_paper_and_backlash_explains_the_residual(tmp_path):
+    """Fig. 11 on the shipped synthetic records: force and voltage NRMSD at 0.5 / 2 / 4 Hz
+    sit beside the paper's numbers; the model without backlash misses the records by
+    a few per cent, and giving it the records' true backlash brings the force error
+    down to the noise floor, below the no-backlash error at every frequency."""
+    args = argparse.Namespace(record=None, T_cu=None, cutoff=None, quick=True, jobs=1)
+    rows = {r.quantity: r for r in fig11.run(args, tmp_path).rows}
+    paper = {"0.5": (4.52, 5.12), "2": (8.27, 6.12), "4": (14.5, 6.24)}
+    for f, (pf, pu) in paper.items():
+        force, volt = rows[f"force NRMSD, {f} Hz"], rows[f"voltage NRMSD, {f} Hz"]
+        assert (force.paper, volt.paper) == (pf, pu)
+        assert 1.0 < force.ours < 10.0 and 1.0 < volt.ours < 10.0
+        floor = rows[f"  noise floor (model with the record's 0.5 mm backlash), {f} Hz"]
+        assert floor.ours < 0.6 * force.ours
+    assert (tmp_path / "fig11.png").stat().st_size > 10_000
+
+
+def test_fig13_power_ratio_is_the_linear_16(tmp_path):
+    """Fig. 13: one calibrated constant, two power traces; the ratio of the two tests is
+    (A f)^2 = 16 for a linear generator on a fixed resistor, not the paper's 6.25."""
+    args = argparse.Namespace(reading=calibration.READING, load=calibration.R_LOAD, quick=True, jobs=1)
+    rows = {r.quantity: r for r in fig13.run(args, tmp_path).rows}
+    ratio = rows["power ratio (b)/(a)"]
+    assert ratio.paper == 6.25 and ratio.ours == pytest.approx(16.0, rel=0.01)
+    assert rows["K_gen = K_i fitted to Fig. 13"].ours > 0.0
+    assert (tmp_path / "fig13.png").stat().st_size > 10_000
