@@ -9,6 +9,8 @@ over the last step, E_* are integrals since the start.
 
 import math
 
+from pythonfmu.default_experiment import DefaultExperiment
+
 from fmu_src.battery import coupling
 from fmu_src.battery.circuit import Circuit, circuit_state_names
 from fmu_src.battery.params import TABLE, cross_check
@@ -86,6 +88,19 @@ class BatteryCircuit(PhysicsSlave):
     TABLE = TABLE
     VARIABLES = VARIABLES
     STATE = circuit_state_names()
+    # model-description metadata (harness/model_description.py writes it; each claim is
+    # checked by experiment in tests/test_model_description.py).
+    #: 1 ms steps: the Fig. 19 pair's step, below R_src*C_bus/2 = 5.4 ms; 1 s: the bus
+    #: settles in milliseconds (tau_bus 3 ms), and FMPy's simulate_fmu steps at the step
+    #: size only up to 1000 steps (then it doubles it)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
+    #: every output is computed by doStep: none changes with an input set after it
+    FEEDTHROUGH = {}
+    INITIAL_DEPENDENCIES = {
+        **dict.fromkeys(("E_in", "E_batt", "E_dump", "E_aux", "E_loss", "E_stored"), ()),
+        "h_couple_max": ("R_src", "C_bus"),
+        "tau_bus": ("C_bus", "R_s", "R_0"),
+    }
 
     def make_physics(self, params):
         c = Circuit(params)

@@ -8,6 +8,7 @@ extension, v = dx/dt); F_shock > 0 pushes the shock mounts apart.
 
 import math
 
+from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 from fmu_src.fmi.slave import PhysicsSlave, Var
@@ -72,7 +73,7 @@ VARIABLES = (
     Var("F_shock", "input", "N",
         "rear absorber force, > 0 pushing its mounts apart, held over the step (rear_damper 0)", 0.0),
     Var("x_shock", "output", "m", "rear shock stroke: compression from full extension, end of step",
-        getter=_kin(6, lambda p: p["sag_rear"])),
+        getter=_kin(6, lambda p: p["sag_rear"]), display_unit="mm"),
     Var("v_shock", "output", "m/s", "rear shock stroke rate dx_shock/dt (compression positive), end of step",
         getter=_kin(7)),
     Var("a_body", "output", "m/s2", "vertical acceleration of the sprung mass at its centre of gravity",
@@ -86,7 +87,7 @@ VARIABLES = (
     Var("z_wheel_front", "output", "m", "front wheel centre height from static equilibrium", getter=_state(2)),
     Var("z_wheel_rear", "output", "m", "rear wheel centre height from static equilibrium", getter=_state(3)),
     Var("x_fork", "output", "m", "fork stroke along its axis: compression from full extension",
-        getter=_kin(4, lambda p: p["sag_front"])),
+        getter=_kin(4, lambda p: p["sag_front"]), display_unit="mm"),
     Var("v_fork", "output", "m/s", "fork stroke rate (compression positive)", getter=_kin(5)),
     Var("F_tyre_front", "output", "N", "front tyre vertical force, compression positive, static load included",
         getter=_ph(lambda m: m.F_tyre_front, lambda p: Statics(p).F_tyre_front0)),
@@ -121,9 +122,9 @@ VARIABLES = (
         "energy audit: W_road + W_shock - E_mech - E_front - E_tyre - E_rear - E_stop (about 0)",
         getter=_ph(lambda m: m.energy_residual(), _zero)),
     Var("preload_front", "calculatedParameter", "m", "fork spring compression at full extension (from sag_front)",
-        getter=_static(lambda p: Statics(p).preload_front)),
+        getter=_static(lambda p: Statics(p).preload_front), display_unit="mm"),
     Var("preload_rear", "calculatedParameter", "m", "rear spring compression at full extension (from sag_rear)",
-        getter=_static(lambda p: Statics(p).preload_rear)),
+        getter=_static(lambda p: Statics(p).preload_rear), display_unit="mm"),
     Var("F_tyre_front_static", "calculatedParameter", "N", "static front tyre load",
         getter=_static(lambda p: Statics(p).F_tyre_front0)),
     Var("F_tyre_rear_static", "calculatedParameter", "N", "static rear tyre load",
@@ -133,7 +134,7 @@ VARIABLES = (
     Var("wheel_rate_rear", "calculatedParameter", "N/m", "rear suspension rate at the wheel, k_rear/ratio^2",
         getter=_static(lambda p: Statics(p).k_wheel_rear)),
     Var("wheel_travel_rear", "calculatedParameter", "m", "rear wheel travel, stroke_rear * leverage_ratio",
-        getter=_static(lambda p: p["stroke_rear"] * p["leverage_ratio"])),
+        getter=_static(lambda p: p["stroke_rear"] * p["leverage_ratio"]), display_unit="mm"),
     Var("zeta_rear_comp", "calculatedParameter", "1",
         "rear damping ratio with c_oil_comp at the shock (rear sprung share, tyre rigid)",
         getter=_static(lambda p: damping_ratio_rear(p, p["c_oil_comp"]))),
@@ -159,6 +160,28 @@ class Motorcycle4Dof(PhysicsSlave):
     TABLE = TABLE
     VARIABLES = VARIABLES
     STATE = model_state_names()
+    # model-description metadata (harness/model_description.py writes it; each claim is
+    # checked by experiment in tests/test_model_description.py).
+    #: 1 ms steps: what the coupled system runs at (harness/system.py); 1 s: two periods of
+    #: the 2 Hz body bounce, and FMPy's simulate_fmu steps at the step size only up to 1000
+    #: steps (then it doubles it)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
+    #: every output is computed by doStep: none changes with an input set after it
+    FEEDTHROUGH = {}
+    #: the parameters vehicle.statics.Statics reads (the static equilibrium)
+    _STATICS = ("g", "m_body", "m_wheel_front", "m_wheel_rear", "wheelbase", "cg_from_rear", "fork_angle",
+                "k_fork", "k_rear", "k_tyre_front", "k_tyre_rear", "leverage_ratio", "sag_front", "sag_rear")
+    INITIAL_DEPENDENCIES = {
+        **dict.fromkeys(("E_front", "E_tyre", "E_rear", "E_stop", "W_road", "W_shock", "E_mech",
+                         "E_residual"), ()),
+        **dict.fromkeys(("preload_front", "preload_rear", "F_tyre_front_static", "F_tyre_rear_static",
+                         "wheel_rate_front", "wheel_rate_rear"), _STATICS),
+        "wheel_travel_rear": ("stroke_rear", "leverage_ratio"),
+        "zeta_rear_comp": _STATICS + ("c_oil_comp",),
+        "zeta_rear_ext": _STATICS + ("c_oil_ext",),
+        "zeta_front_comp": _STATICS + ("c_fork_comp",),
+        "zeta_front_ext": _STATICS + ("c_fork_ext",),
+    }
 
     def make_physics(self, params):
         return Motorcycle(params)

@@ -9,6 +9,8 @@ by wheelbase/speed.
 
 import math
 
+from pythonfmu.default_experiment import DefaultExperiment
+
 from fmu_src.fmi.slave import PhysicsSlave, Var
 from fmu_src.road import iso8608
 from fmu_src.road.params import TABLE
@@ -71,6 +73,20 @@ class RoadProfile(PhysicsSlave):
     TABLE = TABLE
     VARIABLES = VARIABLES
     STATE = state_names()
+    # model-description metadata (harness/model_description.py writes it; each claim is
+    # checked by experiment in tests/test_model_description.py).
+    #: 1 ms steps: what the coupled system runs at (harness/system.py); 1 s: 16.7 m of road
+    #: at the default 60 km/h, and FMPy's simulate_fmu steps at the step size only up to
+    #: 1000 steps (then it doubles it)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
+    #: no inputs
+    FEEDTHROUGH = {}
+    INITIAL_DEPENDENCIES = {
+        "s": (),
+        "delay": ("wheelbase", "speed"),
+        "sigma_z": ("mode", "road_class", "length", "wheelbase", "n_min", "n_max", "waviness"),
+        "dx_grid": ("length", "wheelbase", "dx"),
+    }
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -8,6 +8,7 @@ the mounts apart, so P_mech = F*v is the power the absorber takes from the vehic
 import math
 from math import isfinite
 
+from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 from fmu_src.fmi.slave import PhysicsSlave, Var
@@ -35,7 +36,8 @@ def _params(s):
 
 
 VARIABLES = (
-    Var("x", "input", "m", "stroke: compression from full extension (0 extended, stroke compressed)", 0.02),
+    Var("x", "input", "m", "stroke: compression from full extension (0 extended, stroke compressed)", 0.02,
+        display_unit="mm"),
     Var("v", "input", "m/s", "stroke velocity dx/dt, compression positive", 0.0),
     Var("R_load", "input", "Ohm", "external load resistance (load_mode 1), > 0; 1e9 is an open circuit",
         5.0, lo=0.0, hi=R_LOAD_MAX),
@@ -65,7 +67,8 @@ VARIABLES = (
     Var("E_gear", "output", "J", "gear-train loss since start", getter=_energy("gear")),
     Var("E_fric", "output", "J", "friction loss since start", getter=_energy("fric")),
     Var("E_copper", "output", "J", "generator copper loss since start", getter=_energy("copper")),
-    Var("d_belt", "output", "m", "belt stretch (clamp minus pulley rim travel)", getter=_ph("d")),
+    Var("d_belt", "output", "m", "belt stretch (clamp minus pulley rim travel)", getter=_ph("d"),
+        display_unit="mm"),
     Var("stop_hits", "output", "1", "number of excursions out of the stroke", getter=_ph("stop_hits"),
         kind="integer"),
     Var("m_eq", "calculatedParameter", "kg", "equivalent mass, eq. (4) (plus idler pulley)",
@@ -88,6 +91,21 @@ class SpEhsa(PhysicsSlave):
     TABLE = TABLE
     VARIABLES = VARIABLES
     STATE = absorber_state_names()
+    # model-description metadata (harness/model_description.py writes it; each claim is
+    # checked by experiment in tests/test_model_description.py).
+    #: 1 ms steps: h_max, and within h_warn (coupling through the belt is validated to 2 ms);
+    #: 1 s: the drivetrain settles within 0.1 s (m_eq / c_eq about 15 ms), and FMPy's
+    #: simulate_fmu steps at the step size only up to 1000 steps (then it doubles it)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
+    #: every output is computed by doStep: none changes with an input set after it
+    FEEDTHROUGH = {}
+    _TRANSMISSION = ("r_pp", "k_ec", "k_mul", "eta_pp", "eta_ec", "eta_mul")
+    INITIAL_DEPENDENCIES = {
+        **dict.fromkeys(("E_mech", "E_elec", "E_loss", "E_stored", "E_gear", "E_fric", "E_copper"), ()),
+        "m_eq": _TRANSMISSION + ("r_pl", "J_pl", "J_pp", "J_ec", "J_mul", "J_gen"),
+        "c_eq_comp": _TRANSMISSION + ("K_gen", "K_i", "R_i", "L_i", "R_comp"),
+        "c_eq_ext": _TRANSMISSION + ("K_gen", "K_i", "R_i", "L_i", "R_ext"),
+    }
 
     def make_physics(self, params):
         a = Absorber(params)

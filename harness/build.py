@@ -1,28 +1,31 @@
-"""Build the FMUs: pythonfmu, then complete the modelDescription and zip deterministically.
+"""Build the FMUs: pythonfmu for the binary and resources, our generator for the
+modelDescription, and a deterministic zip.
 
 pythonfmu 0.7.0 writes no units, no InitialUnknowns, a new GUID and date on every
 build, and zip entries with the current time. This module stages each slave with its
 physics under a package name versioned by the source digest (all pythonfmu FMUs in a
-process share one ``sys.modules``), runs pythonfmu, then rewrites
-modelDescription.xml (units, UnitDefinitions, min/max, InitialUnknowns, a GUID derived
-from the content) and the archive (sorted entries, fixed timestamps), so that the same
-sources give byte-identical FMUs.
+process share one ``sys.modules``), runs pythonfmu, then replaces its
+modelDescription.xml with the one ``harness.model_description`` writes from the slave's
+tables (after checking that pythonfmu numbered the variables the same way; its
+CoSimulation attributes and log categories are kept, they describe its binary), with a
+GUID derived from the content, and rewrites the archive (sorted entries, fixed
+timestamps), so that the same sources give byte-identical FMUs.
 """
 
 import hashlib
 import importlib.util
 import io
 import json
-import math
 import os
 import shutil
 import subprocess
 import sys
 import tempfile
-import uuid
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
+
+from harness import model_description
 
 ROOT = Path(__file__).resolve().parent.parent
 SRC = ROOT / "fmu_src"
@@ -36,9 +39,7 @@ MODELS = {
     "RoadProfile": ("road",),
 }
 
-_GUID_NAMESPACE = uuid.UUID("6f1c2a1e-3f0b-4b8e-9d5e-5b7e0c1d2a90")
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)
-_BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 
 def _spec(model, script=None, packages=None):
@@ -93,80 +94,6 @@ def _load_slave_class(model, script):
         sys.path.insert(0, str(ROOT))
     spec.loader.exec_module(mod)
     return getattr(mod, model)
-
-
-def _fmt(x):
-    return repr(float(x))
-
-
-def _complete_model_description(xml_bytes, slave_cls):
-    from fmu_src.fmi.units import UNITS
-
-    root = ET.fromstring(xml_bytes)
-    root.attrib.pop("generationDateAndTime", None)
-    root.set("guid", "{00000000-0000-0000-0000-000000000000}")
-    info = slave_cls.variable_units()
-    used = []
-    variables = root.find("ModelVariables")
-    index = {}
-    for n, sv in enumerate(variables.findall("ScalarVariable"), start=1):
-        name = sv.get("name")
-        index[name] = n
-        typ = sv[0]
-        unit, lo, hi = info[name]
-        if not sv.get("description"):
-            raise ValueError(f"{slave_cls.__name__}: variable {name} has no description")
-        if typ.tag == "Real":
-            if unit not in UNITS:
-                raise ValueError(f"{slave_cls.__name__}: unit {unit!r} of {name} is not in fmi/units.py")
-            typ.set("unit", unit)
-            if unit not in used:
-                used.append(unit)
-            if math.isfinite(lo):
-                typ.set("min", _fmt(lo))
-            if math.isfinite(hi):
-                typ.set("max", _fmt(hi))
-        elif typ.tag == "Integer":
-            if math.isfinite(lo):
-                typ.set("min", str(int(lo)))
-            if math.isfinite(hi):
-                typ.set("max", str(int(hi)))
-        if sv.get("causality") == "output" and sv.get("initial") is None:
-            sv.set("initial", "calculated")
-    # UnitDefinitions must precede ModelVariables (after LogCategories / DefaultExperiment)
-    units_el = ET.Element("UnitDefinitions")
-    for unit in sorted(used):
-        u = ET.SubElement(units_el, "Unit", name=unit)
-        spec = dict(UNITS[unit])
-        factor = spec.pop("factor", None)
-        attrs = {k: str(spec[k]) for k in _BASE_UNITS if k in spec}
-        if factor is not None:
-            attrs["factor"] = _fmt(factor)
-        ET.SubElement(u, "BaseUnit", attrs)
-    children = list(root)
-    pos = children.index(root.find("CoSimulation")) + 1
-    root.insert(pos, units_el)
-    # ModelStructure: outputs and InitialUnknowns (outputs + calculated parameters)
-    structure = root.find("ModelStructure")
-    for child in list(structure):
-        structure.remove(child)
-    outputs = ET.SubElement(structure, "Outputs")
-    initial = []
-    for sv in variables.findall("ScalarVariable"):
-        caus = sv.get("causality")
-        if caus == "output":
-            ET.SubElement(outputs, "Unknown", index=str(index[sv.get("name")]))
-            initial.append(index[sv.get("name")])
-        elif caus == "calculatedParameter":
-            initial.append(index[sv.get("name")])
-    if not len(outputs):
-        structure.remove(outputs)
-    if initial:
-        iu = ET.SubElement(structure, "InitialUnknowns")
-        for i in sorted(initial):
-            ET.SubElement(iu, "Unknown", index=str(i))
-    ET.indent(root, space="  ")
-    return root
 
 
 def _write_zip(path, entries):
@@ -230,13 +157,14 @@ def _build_here(model, dest_dir, script=None, packages=None, src=None):
         with zipfile.ZipFile(raw) as zf:
             entries = {n: zf.read(n) for n in zf.namelist()
                        if not n.endswith("/") and "__pycache__" not in n}
-    md = _complete_model_description(entries.pop("modelDescription.xml"), slave_cls)
-    h = hashlib.sha256()
-    for name in sorted(entries):
-        h.update(name.encode() + b"\0" + entries[name] + b"\0")
-    h.update(ET.tostring(md, encoding="utf-8"))
-    md.set("guid", "{" + str(uuid.uuid5(_GUID_NAMESPACE, h.hexdigest())) + "}")
-    entries["modelDescription.xml"] = ET.tostring(md, encoding="UTF-8", xml_declaration=True)
+    raw_md = entries.pop("modelDescription.xml")
+    model_description.check_pythonfmu(raw_md, slave_cls)
+    raw = ET.fromstring(raw_md)
+    xml = model_description.fmi2(
+        slave_cls, dict(raw.find("CoSimulation").attrib),
+        log_categories=[(c.get("name"), c.get("description")) for c in raw.iter("Category")],
+        generation_tool=f"{model_description.GENERATION_TOOL} (binary: {raw.get('generationTool')})")
+    entries["modelDescription.xml"] = model_description.stamp_guid(xml, entries)
     out = dest_dir / f"{model}.fmu"
     _write_zip(out, entries)
     return out

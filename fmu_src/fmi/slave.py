@@ -32,13 +32,15 @@ class Var:
     ``getter`` is a function of the slave returning the value (outputs and
     calculated parameters); inputs are plain attributes of the slave. ``lo``/``hi``
     (inclusive; infinite: none) go into the model description as min/max, so a host
-    can see the range the slave accepts (the slave checks it itself).
+    can see the range the slave accepts (the slave checks it itself). ``display_unit``
+    and ``items`` are model-description metadata, as for ``fmi.table.Param``.
     """
 
-    __slots__ = ("name", "causality", "unit", "description", "start", "getter", "kind", "lo", "hi")
+    __slots__ = ("name", "causality", "unit", "description", "start", "getter", "kind", "lo", "hi",
+                 "display_unit", "items")
 
     def __init__(self, name, causality, unit, description, start=None, getter=None, kind="real",
-                 lo=-math.inf, hi=math.inf):
+                 lo=-math.inf, hi=math.inf, display_unit=None, items=None):
         self.name = name
         self.causality = causality
         self.unit = unit
@@ -48,6 +50,8 @@ class Var:
         self.kind = kind
         self.lo = lo
         self.hi = hi
+        self.display_unit = display_unit
+        self.items = tuple(items) if items is not None else None
 
 
 class PhysicsSlave(Fmi2Slave):

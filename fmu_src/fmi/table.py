@@ -16,13 +16,19 @@ class Param:
         "assumed" (with the reason and a plausible range) or "derived".
     lo, hi: the valid range; ``lo_open``/``hi_open`` make that end exclusive.
     kind: "real" or "integer".
+    items: for an integer switch, one ``(name, description)`` per value from ``lo`` to
+        ``hi``: an enumeration in the model description (metadata only; ``check`` and
+        the value stay integers).
+    display_unit: the unit a host should show the value in (a key of
+        ``fmi.units.DISPLAY_UNITS`` defined on ``unit``); the value stays in ``unit``.
     """
 
     __slots__ = ("name", "value", "unit", "description", "source",
-                 "lo", "hi", "lo_open", "hi_open", "kind")
+                 "lo", "hi", "lo_open", "hi_open", "kind", "items", "display_unit")
 
     def __init__(self, name, value, unit, description, source,
-                 lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False, kind="real"):
+                 lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False, kind="real",
+                 items=None, display_unit=None):
         self.name = name
         self.value = value
         self.unit = unit
@@ -33,6 +39,8 @@ class Param:
         self.lo_open = lo_open
         self.hi_open = hi_open
         self.kind = kind
+        self.items = tuple(items) if items is not None else None
+        self.display_unit = display_unit
 
     def check(self, value):
         """Return None if ``value`` is admissible, else a one-line reason."""

@@ -1,7 +1,9 @@
-"""SI units used by the FMUs, as FMI 2.0 BaseUnit exponents.
+"""SI units used by the FMUs, as BaseUnit exponents (the same in FMI 2.0 and 3.0), and
+the display units defined on them.
 
-The modelDescription gets one <Unit> per unit string used by a variable; the
-build refuses a unit that is not listed here.
+The modelDescription gets one <Unit> per unit string used by a variable, with a
+<DisplayUnit> for each display unit a variable of that unit names; the generator
+(harness/model_description.py) refuses a unit or display unit that is not listed here.
 """
 
 # exponents of kg, m, s, A, K, mol, cd, rad
@@ -35,4 +37,10 @@ UNITS = {
     "m3": {"m": 3},
     "1/m": {"m": -1},
     "K": {"K": 1},
+}
+
+#: display units: name -> (unit it is defined on, factor), display value = factor * value.
+#: A variable's value stays in its unit (the contract); hosts show it in the display unit.
+DISPLAY_UNITS = {
+    "mm": ("m", 1000.0),     # strokes, sag, travel, backlash, belt stretch: written in mm everywhere
 }

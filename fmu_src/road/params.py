@@ -15,10 +15,14 @@ TABLE = [
     # --- what road ---
     Param("mode", 0, "1", "0: random ISO 8608 road, 1: circular speed bump, 2: point obstacle (cleat), 3: flat",
           "paper V: ISO 8608 roads (Table I), speed reducer (Table II), point obstacle (Fig. 17)",
-          0, 3, kind="integer"),
+          0, 3, kind="integer",
+          items=(("random", "random ISO 8608 road"), ("bump", "circular speed bump (FOM/3053/2008)"),
+                 ("cleat", "raised-cosine point obstacle"), ("flat", "flat road"))),
     Param("road_class", 2, "1", "ISO 8608 road class, 1 = A .. 8 = H (mode 0)",
           "paper V: classes A-E in Table I; B is the headline case (19.68 W at 60 km/h)",
-          1, 8, kind="integer"),
+          1, 8, kind="integer",
+          items=tuple((c, f"ISO 8608 class {c}: Gd(n0) = {16 * 4 ** k:g}e-6 m^3")
+                      for k, c in enumerate("ABCDEFGH"))),
     Param("seed", 1, "1", "seed of the random phases (mode 0): same seed, same road",
           "assumed: any integer in [0, 2^31-1]; phases from Python's random.Random(seed)",
           0, INT_MAX, kind="integer"),
