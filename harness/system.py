@@ -20,7 +20,10 @@ What the SSP holds:
   static sag, read by instantiating the motorcycle), start ``v`` 0, and
   ``output_mode`` 2, because the hosts that run an SSP as it is (libcosim, FMPy's
   ``simulate_ssp``) are Jacobi masters;
-- a default experiment with libcosim's fixed-step annotation (1 ms).
+- a default experiment: start 0, stop 60 s (one Table I run per seed), and the 1 ms
+  step in libcosim's fixed-step annotation, the only place SSP 1.0 has for a step size
+  (each FMU's own DefaultExperiment says 1 ms too). FMPy's ``simulate_ssp`` reads none of
+  it: called without arguments it runs 1 s at 10 ms (stop_time 1, step stop_time/100).
 
 What reads it:
 
@@ -75,6 +78,7 @@ CONNECTIONS = (
 )
 
 STEP = 1e-3          # s, the default communication step (tests/test_system.py: 2 % against h/4)
+START, STOP = 0.0, 60.0   # s, the default experiment: one Table I run per seed (docs/system.md)
 #: the harness's master scheme. Jacobi with the absorber's extrapolated force
 #: (output_mode 2, as in the SSP) is about 5x closer to the h -> 0 limit at 1 ms than
 #: Gauss-Seidel with output_mode 1 (measured: mean power 0.1 % vs 0.6 % from h/4, see
@@ -177,7 +181,7 @@ def ssd_text(sources=None, params=None, step=STEP):
         lines.append(f'      <ssd:Connection startElement="{a}" startConnector="{av}" '
                      f'endElement="{b}" endConnector="{bv}"/>')
     lines += ['    </ssd:Connections>', '  </ssd:System>',
-              '  <ssd:DefaultExperiment startTime="0.0" stopTime="60.0">',
+              f'  <ssd:DefaultExperiment startTime="{START!r}" stopTime="{STOP!r}">',
               '    <ssd:Annotations>',
               '      <ssc:Annotation type="com.opensimulationplatform">',
               f'        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{step!r}"/></osp:Algorithm>',
