@@ -50,12 +50,15 @@ static int regime_index(int closed, int aux_on, int mode) {
 }
 
 /* The event texts of one step: Python's list self._msgs. Texts are joined by '\n'
- * into the caller's buffer while they fit whole; every text is counted. */
+ * into the caller's buffer as long as they fit whole: the first that does not and
+ * every later one are left out (the buffer holds the first texts, in order); every
+ * text is counted. */
 typedef struct {
     char *buf;
     size_t size;
     size_t len;
     int count;
+    int full;           /* a text has been left out */
     double tau;         /* self._tau: time advanced within the step [s] */
 } StepLog;
 
@@ -68,12 +71,13 @@ static void log_event(StepLog *log, const char *fmt, ...) {
     va_start(ap, fmt);
     n = vsnprintf(text, sizeof text, fmt, ap);
     va_end(ap);
-    if (n < 0 || log->buf == NULL || log->size == 0) {
+    if (n < 0 || log->full || log->buf == NULL || log->size == 0) {
         return;
     }
     need = (size_t)n + (log->len > 0 ? 1 : 0);
     if ((size_t)n >= sizeof text || log->len + need >= log->size) {
-        return;   /* does not fit whole: left out, counted */
+        log->full = 1;   /* does not fit whole: left out, counted */
+        return;
     }
     if (log->len > 0) {
         log->buf[log->len++] = '\n';
@@ -372,6 +376,7 @@ int circuit_step(Circuit *c, double i_in, double h, char *msg, size_t msg_size) 
     log.size = msg_size;
     log.len = 0;
     log.count = 0;
+    log.full = 0;
     log.tau = 0.0;
     if (msg != NULL && msg_size > 0) {
         msg[0] = '\0';

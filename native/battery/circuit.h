@@ -130,7 +130,8 @@ void circuit_start(Circuit *c, double i_in);
 /* Circuit.step: advance over one communication step h [s] with i_in [A] held.
  * Returns the number of event texts (0 normally); the texts, worded as the Python's,
  * go into msg joined by '\n' and NUL-terminated (msg may be NULL when msg_size is
- * 0); a text that does not fit whole is left out of msg but counted.
+ * 0); msg holds the first texts that fit whole (the rest are counted, not
+ * written).
  * Returns -1 and leaves the state untouched (msg: the reason) when h is not finite
  * and > 0 or needs more than CIRCUIT_MAX_SUBSTEPS substeps: the glue checks h
  * first, this only keeps the physics from dividing by zero or looping for ever. */
