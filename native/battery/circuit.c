@@ -381,8 +381,13 @@ int circuit_step(Circuit *c, double i_in, double h, char *msg, size_t msg_size) 
     if (msg != NULL && msg_size > 0) {
         msg[0] = '\0';
     }
-    /* Python would divide by zero (h = 0) or raise (h / h_sub infinite); refuse
-     * instead, before touching the state */
+    /* Where the Python fails, refuse instead, before touching the state. The
+     * Python (circuit.py, Circuit.step, the line n = max(1, ...)) raises
+     * ZeroDivisionError when h_sub underflows to 0 (C_bus = R_slope = 1e-200 pass
+     * the range checks), OverflowError when h / h_sub overflows (C_bus = 1e-160,
+     * R_slope = 1e-163), and loops for days when it is merely huge (C_bus = 1e-9 F,
+     * h = 1 s: 3.3e10 substeps); reported, not fixed there. A step the Python takes
+     * in reasonable time is taken here identically. */
     n_real = ceil(h / c->h_sub - 1e-9);
     if (!(h > 0.0 && isfinite(h)) || !(n_real <= CIRCUIT_MAX_SUBSTEPS)) {
         log_event(&log, "step h = %g s refused by the battery circuit: it must be finite, > 0 and"
@@ -426,8 +431,10 @@ double circuit_stored_energy(const Circuit *c) {
 }
 
 /* Circuit.loss_energy: sum(E[k] for k in LOSS_TERMS). CPython 3.11 sums floats left
- * to right from 0.0; CPython >= 3.12 sums floats with Neumaier compensation, which
- * can differ in the last bit. This is the 3.11 sum (the project's venv). */
+ * to right from 0.0 (0.0 + a is a, but for -0.0); CPython >= 3.12 sums floats with
+ * Neumaier compensation, which can differ in the last bit (sum([0.1, 0.2, 0.3]) is
+ * 0.6000000000000001 on 3.11, 0.6 on 3.12), so the Python reference itself depends
+ * on the interpreter here (reported). This is the 3.11 sum (the project's venv). */
 double circuit_loss_energy(const Circuit *c) {
     const double *E = c->s.E;
     return 0.0 + E[TERM_R_s] + E[TERM_R_0] + E[TERM_R_1];

@@ -12,7 +12,8 @@
  * changes or the controller switches is halved down to MAX_DEPTH.
  *
  * Memory: a Circuit holds no pointer and owns no memory; the caller allocates it
- * (sizeof(Circuit), about 19 kB, almost all of it the update cache). Its parts:
+ * (sizeof(Circuit) = 19400 B on x86_64: the state 256 B, the update cache 17528 B,
+ * the rows 1440 B, the parameters 144 B). Its parts:
  *   p      the parameters (set by circuit_init, fixed afterwards);
  *   Q .. rows  derived from p alone (circuit_init);
  *   s      the state proper: everything circuit.circuit_state_names() lists, the
@@ -132,6 +133,9 @@ void circuit_start(Circuit *c, double i_in);
  * go into msg joined by '\n' and NUL-terminated (msg may be NULL when msg_size is
  * 0); msg holds the first texts that fit whole (the rest are counted, not
  * written).
+ * Events are rare in normal use; a BMS chattering between V_max and V_rec can give
+ * up to two per accepted piece (tens per step, ~150 B each), so a glue buffer of
+ * 16 kB holds the common cases and should say how many were not written.
  * Returns -1 and leaves the state untouched (msg: the reason) when h is not finite
  * and > 0 or needs more than CIRCUIT_MAX_SUBSTEPS substeps: the glue checks h
  * first, this only keeps the physics from dividing by zero or looping for ever. */
