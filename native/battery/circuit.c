@@ -8,7 +8,7 @@
  *     switch, halving and message happens where the Python's does;
  *   - Python's x ** 2 is libm's pow(x, 2.0), which is not x * x in the last bit for
  *     about one argument in 1200 (glibc 2.36, measured); compilers fold a literal
- *     pow(x, 2.0) into x * x, so py_pow keeps the call;
+ *     pow(x, 2.0) into x * x, so py_square keeps the call;
  *   - the Python's dict caches (rows, updates) hold pure functions of their keys;
  *     here the rows are computed once per regime at init and the updates on first
  *     use, from the same expressions, so the values are the ones Python computes.
@@ -25,12 +25,14 @@
 
 /* ------------------------------------------------------------------ helpers */
 
-/* x ** y as CPython computes it for these arguments: libm pow(). The exponent
- * passes through a volatile so that the compiler cannot see 2.0 and fold the call
- * into x * x (gcc and clang do at -O2). */
-static double py_pow(double x, double y) {
-    volatile double y_ = y;
-    return pow(x, y_);
+/* x ** 2 as CPython computes it for a float x: float_pow handles the sign itself
+ * (a negative base is replaced by its absolute value for an even exponent) and then
+ * calls libm pow(|x|, 2.0). The exponent passes through a volatile so that the
+ * compiler cannot see 2.0 and fold the call into x * x (gcc and clang do at -O2).
+ * (Where CPython would raise OverflowError, |x| > 1.3e154, this gives inf.) */
+static double py_square(double x) {
+    volatile double two = 2.0;
+    return pow(fabs(x), two);
 }
 
 /* Python's format(x, ".Ng") writes any NaN as "nan"; glibc's printf writes a NaN
@@ -425,9 +427,9 @@ int circuit_step(Circuit *c, double i_in, double h, char *msg, size_t msg_size) 
 
 /* ------------------------------------------------------------------ energies */
 
-/* Circuit.stored_energy: 0.5 C_bus v ** 2 + 0.5 C_1 v_1 ** 2 (** is pow). */
+/* Circuit.stored_energy: 0.5 * C_bus * v ** 2 + 0.5 * C_1 * v_1 ** 2 */
 double circuit_stored_energy(const Circuit *c) {
-    return 0.5 * c->p.C_bus * py_pow(c->s.v, 2.0) + 0.5 * c->p.C_1 * py_pow(c->s.v1, 2.0);
+    return 0.5 * c->p.C_bus * py_square(c->s.v) + 0.5 * c->p.C_1 * py_square(c->s.v1);
 }
 
 /* Circuit.loss_energy: sum(E[k] for k in LOSS_TERMS). CPython 3.11 sums floats left
