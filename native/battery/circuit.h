@@ -48,10 +48,12 @@
  * (8 of the 12 occur: with the path closed the chopper is off) */
 #define CIRCUIT_N_REGIMES 12
 
-/* circuit_step refuses a step that needs more substeps of h_sub than this (where
- * the Python would run for hours, or raise when h / h_sub overflows): 1e8 substeps
- * are 1e4 s at the smallest h_sub the documented parameter ranges give (1e-4 s) */
-#define CIRCUIT_MAX_SUBSTEPS 1e8
+/* circuit_step refuses a step that needs more substeps of h_sub than this, where
+ * the Python would run for hours or raise (h / h_sub overflowing): 1e7 substeps are
+ * 5000 s at the default h_sub (0.5 ms), 1000 s at the smallest the documented
+ * parameter ranges give (0.1 ms), and cost about 2 s here (a chattering BMS, every
+ * substep halved to MAX_DEPTH, about 30 times that) */
+#define CIRCUIT_MAX_SUBSTEPS 1e7
 
 /* the longest single event text, terminator included */
 #define CIRCUIT_MSG_MAX 320
