@@ -64,28 +64,28 @@ typedef struct {
     double tau;         /* self._tau: time advanced within the step [s] */
 } StepLog;
 
-static void log_event(StepLog *log, const char *fmt, ...) {
+static void log_event(StepLog *events, const char *fmt, ...) {
     char text[CIRCUIT_MSG_MAX];
     va_list ap;
     int n;
     size_t need;
-    log->count++;
+    events->count++;
     va_start(ap, fmt);
     n = vsnprintf(text, sizeof text, fmt, ap);
     va_end(ap);
-    if (n < 0 || log->full || log->buf == NULL || log->size == 0) {
+    if (n < 0 || events->full || events->buf == NULL || events->size == 0) {
         return;
     }
-    need = (size_t)n + (log->len > 0 ? 1 : 0);
-    if ((size_t)n >= sizeof text || log->len + need >= log->size) {
-        log->full = 1;   /* does not fit whole: left out, counted */
+    need = (size_t)n + (events->len > 0 ? 1 : 0);
+    if ((size_t)n >= sizeof text || events->len + need >= events->size) {
+        events->full = 1;   /* does not fit whole: left out, counted */
         return;
     }
-    if (log->len > 0) {
-        log->buf[log->len++] = '\n';
+    if (events->len > 0) {
+        events->buf[events->len++] = '\n';
     }
-    memcpy(log->buf + log->len, text, (size_t)n + 1);
-    log->len += (size_t)n;
+    memcpy(events->buf + events->len, text, (size_t)n + 1);
+    events->len += (size_t)n;
 }
 
 /* Python's min(a, b): the first unless the second is smaller */
@@ -300,7 +300,7 @@ static void account(Circuit *c, double h, const RegimeRows *r, double vm, double
  * the halves instead. At MAX_DEPTH the piece is taken as it is and the switch
  * happens at its end. The whole piece is computed before the decision, as in the
  * Python, which is what makes the switching points the same. */
-static void advance(Circuit *c, StepLog *log, int slot, double h, int depth) {
+static void advance(Circuit *c, StepLog *events, int slot, double h, int depth) {
     const BatteryParams *p = &c->p;
     CircuitState *s = &c->s;
     double v0 = s->v, w0 = s->v1;
@@ -332,19 +332,19 @@ static void advance(Circuit *c, StepLog *log, int slot, double h, int depth) {
     mode1 = controller_dump_mode(v1, !s->closed, Vs, p->R_slope, p->R_dump);
     changed = closed1 != s->closed || aux1 != s->aux_on || mode1 != mode;
     if (changed && depth < CIRCUIT_MAX_DEPTH) {
-        advance(c, log, slot, 0.5 * h, depth + 1);
-        advance(c, log, slot, 0.5 * h, depth + 1);
+        advance(c, events, slot, 0.5 * h, depth + 1);
+        advance(c, events, slot, 0.5 * h, depth + 1);
         return;
     }
     account(c, h, r, vm, wm, U, i_in);
     s->v = v1;
     s->v1 = w1;
     s->soc = soc1;
-    log->tau += h;
-    t_event = s->t + log->tau;
+    events->tau += h;
+    t_event = s->t + events->tau;
     if (aux1 != s->aux_on) {
         s->aux_on = aux1;
-        log_event(log, "auxiliary load %s at t = %.6g s, battery terminal voltage %.4g V",
+        log_event(events, "auxiliary load %s at t = %.6g s, battery terminal voltage %.4g V",
                   aux1 ? "reconnected" : "disconnected", py_fmt(t_event), py_fmt(vt1));
     }
     if (closed1 != s->closed) {
@@ -355,11 +355,11 @@ static void advance(Circuit *c, StepLog *log, int slot, double h, int depth) {
             G = s->aux_on ? c->G_aux_on : 0.0;    /* the aux switch above already applied */
             vt_open = (U1 + w1) / (1.0 + p->R_0 * G);
             s->V_set = controller_setpoint(c->latch, vt_open, p->V_dump);
-            log_event(log, "charge path opened at t = %.6g s: battery terminal voltage %.4g V"
+            log_event(events, "charge path opened at t = %.6g s: battery terminal voltage %.4g V"
                       " reached V_max = %g V (soc %.4g); the dump chopper takes over at %.4g V",
                       py_fmt(t_event), py_fmt(vt1), py_fmt(p->V_max), py_fmt(soc1), py_fmt(s->V_set));
         } else {
-            log_event(log, "charge path closed at t = %.6g s: terminal voltage %.4g V fell to"
+            log_event(events, "charge path closed at t = %.6g s: terminal voltage %.4g V fell to"
                       " V_rec = %g V", py_fmt(t_event), py_fmt(vt1), py_fmt(p->V_rec));
         }
     }
@@ -369,17 +369,17 @@ static void advance(Circuit *c, StepLog *log, int slot, double h, int depth) {
  * (and halved where needed), then the mean powers, the outputs and the soc check. */
 int circuit_step(Circuit *c, double i_in, double h, char *msg, size_t msg_size) {
     CircuitState *s = &c->s;
-    StepLog log;
+    StepLog events;
     double E0[N_TERMS], n_real, hs;
     long n, j;
     int k, out;
 
-    log.buf = msg;
-    log.size = msg_size;
-    log.len = 0;
-    log.count = 0;
-    log.full = 0;
-    log.tau = 0.0;
+    events.buf = msg;
+    events.size = msg_size;
+    events.len = 0;
+    events.count = 0;
+    events.full = 0;
+    events.tau = 0.0;
     if (msg != NULL && msg_size > 0) {
         msg[0] = '\0';
     }
@@ -392,7 +392,7 @@ int circuit_step(Circuit *c, double i_in, double h, char *msg, size_t msg_size) 
      * in reasonable time is taken here identically. */
     n_real = ceil(h / c->h_sub - 1e-9);
     if (!(h > 0.0 && isfinite(h)) || !(n_real <= CIRCUIT_MAX_SUBSTEPS)) {
-        log_event(&log, "step h = %g s refused by the battery circuit: it must be finite, > 0 and"
+        log_event(&events, "step h = %g s refused by the battery circuit: it must be finite, > 0 and"
                   " need at most %g substeps of h_sub = %g s", py_fmt(h), CIRCUIT_MAX_SUBSTEPS,
                   py_fmt(c->h_sub));
         return -1;
@@ -407,7 +407,7 @@ int circuit_step(Circuit *c, double i_in, double h, char *msg, size_t msg_size) 
     {
         int slot = cache_slot(c, hs);
         for (j = 0; j < n; j++) {
-            advance(c, &log, slot, hs, 0);
+            advance(c, &events, slot, hs, 0);
         }
     }
     s->t += h;
@@ -418,11 +418,11 @@ int circuit_step(Circuit *c, double i_in, double h, char *msg, size_t msg_size) 
     observe(c);
     out = !(0.0 <= s->soc && s->soc <= 1.0);
     if (out && !s->soc_out) {
-        log_event(&log, "soc = %.6g left [0, 1] at t = %.6g s: the OCV table is extrapolated"
+        log_event(&events, "soc = %.6g left [0, 1] at t = %.6g s: the OCV table is extrapolated"
                   " (check V_max and the BMS, or Q_nom)", py_fmt(s->soc), py_fmt(s->t));
     }
     s->soc_out = out;
-    return log.count;
+    return events.count;
 }
 
 /* ------------------------------------------------------------------ energies */
