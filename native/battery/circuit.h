@@ -51,8 +51,8 @@
 /* circuit_step refuses a step that needs more substeps of h_sub than this, where
  * the Python would run for hours or raise (h / h_sub overflowing): 1e7 substeps are
  * 5000 s at the default h_sub (0.5 ms), 1000 s at the smallest the documented
- * parameter ranges give (0.1 ms), and cost about 2 s here (a chattering BMS, every
- * substep halved to MAX_DEPTH, about 30 times that) */
+ * parameter ranges give (0.1 ms), and take about 1 s of CPU here (x86_64, measured;
+ * about 4 times that where the BMS chatters between V_max and V_rec) */
 #define CIRCUIT_MAX_SUBSTEPS 1e7
 
 /* the longest single event text, terminator included */
