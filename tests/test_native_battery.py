@@ -465,11 +465,13 @@ def test_step_refuses_a_step_it_cannot_take_and_keeps_the_state(lib, h):
 
 
 def test_step_refuses_more_substeps_than_its_limit_instead_of_looping(lib):
-    """C_bus = 1e-9 F passes the range check; with R_s + R_0 = 30 mOhm the substep is
-    3e-11 s, and a 1 s step would take 3e10 substeps (the Python would loop for days)."""
-    p = P(C_bus=1e-9)
+    """R_0 = 1e-12 Ohm passes the range check; the RC pair's time constant seen from
+    the bus, C_1 R_1 R_0 / (R_1 + R_0) = 2e-9 s, becomes the substep, and a 1 s step
+    would take 5e8 substeps (the Python loops for minutes; at R_0 = 1e-300, for ever)."""
+    p = P(R_0=1e-12)
     assert not check_all(TABLE, p) and not cross_check(p)
     c = Native(lib, p)
+    assert 1.0 / lib.probe_h_sub(c.mem) > 1e8
     before = c.state()
     n, texts = c.step(10.0, 1.0)
     assert n == -1 and "substeps" in texts[0] and c.state() == before
