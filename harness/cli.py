@@ -6,7 +6,7 @@ import sys
 import time
 from pathlib import Path
 
-from harness import options, report, scenarios
+from harness import options, report, scenarios, sweep
 from harness.errors import UserError
 from harness.fmi_host import FmiError
 
@@ -24,6 +24,8 @@ def _common(p):
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results directory (default: results)")
     p.add_argument("--quick", action="store_true", help="reduced lengths, for a fast check")
     p.add_argument("--jobs", type=options.COUNT, default=None, help="parallel processes (default: all cores)")
+    p.add_argument("--resume", action="store_true",
+                   help="take the runs already finished with the same inputs from OUT/cache/<scenario>/")
 
 
 def _results_dir(path):
@@ -53,15 +55,34 @@ def make_parser():
     return parser
 
 
+def cache_dir(out, name):
+    """Where scenario ``name`` keeps its finished runs (``harness.sweep.Store``)."""
+    return Path(out) / "cache" / name
+
+
 def _run_one(name, args):
+    """Run one scenario in a sweep session (finished runs cached, ``--resume``); returns
+    (section, [failed-run lines])."""
     mod = scenarios.load(name)
     _results_dir(args.out)
     t0 = time.perf_counter()
-    sec = mod.run(args, args.out)
+    with sweep.session(cache_dir(args.out, name), resume=args.resume) as ses:
+        sec = mod.run(args, args.out)
     sec.wall_time = time.perf_counter() - t0
+    lines = [f"{name}: run {f.line()}" for _, f in ses.failures]
+    if lines:
+        sec.note(f"{len(lines)} run(s) failed; every other result is above. Failed: " + "; ".join(
+            f.line() for _, f in ses.failures) + ". Run the command again with --resume to retry only them.")
     report.print_section(sec)
     report.write_rows_csv(sec, args.out / f"{name}_summary.csv")
-    return sec
+    return sec, lines
+
+
+def _report_failures(lines):
+    """One line per failed run on stderr; the exit code (1 if any)."""
+    for line in lines:
+        print(f"harness: error: {line}", file=sys.stderr)
+    return 1 if lines else 0
 
 
 def main(argv=None):
@@ -91,20 +112,23 @@ def main(argv=None):
             return 0
         if args.command == "reproduce":
             t0 = time.perf_counter()
-            sections = []
+            sections, failures = [], []
             for name in scenarios.ORDER:
                 sub = make_parser().parse_args([name] + (["--quick"] if args.quick else [])
                                                + ["--out", str(args.out)]
-                                               + (["--jobs", str(args.jobs)] if args.jobs else []))
-                sections.append(_run_one(name, sub))
+                                               + (["--jobs", str(args.jobs)] if args.jobs else [])
+                                               + (["--resume"] if args.resume else []))
+                sec, lines = _run_one(name, sub)
+                sections.append(sec)
+                failures += lines
             path = report.write_report(sections, args.out, time.perf_counter() - t0, args.quick,
                                        scenarios.WITHOUT_RESULTS)
             print(f"\nreport: {path}  ({time.perf_counter() - t0:.1f} s)")
-            return 0
-        sec = _run_one(args.command, args)
+            return _report_failures(failures)
+        sec, lines = _run_one(args.command, args)
         (args.out / f"{args.command}.md").write_text(report.section_markdown(sec, args.out))
         print(f"\nwritten: {args.out / (args.command + '.md')}")
-        return 0
+        return _report_failures(lines)
     except UserError as e:
         print(f"harness: error: {e}", file=sys.stderr)
         return 2

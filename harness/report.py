@@ -7,9 +7,14 @@ import os
 from pathlib import Path
 
 
+#: ``ours`` of a row whose run failed (``harness.sweep.Failure``); its verdict is FAILED
+FAILED = "FAILED"
+
+
 class Row:
     """One compared quantity. ``paper`` may be None (no number in the paper);
-    ``tol`` is the stated tolerance on |ours - paper| in ``tol_kind`` ("%" or "abs")."""
+    ``tol`` is the stated tolerance on |ours - paper| in ``tol_kind`` ("%" or "abs");
+    ``ours`` is ``FAILED`` when the run behind it failed."""
 
     def __init__(self, quantity, paper, ours, unit="", tol=None, tol_kind="%", note=""):
         self.quantity = quantity
@@ -23,14 +28,16 @@ class Row:
     @property
     def deviation(self):
         """(ours - paper, percent of paper) or (None, None)."""
-        if self.paper is None or self.ours is None:
+        if self.paper is None or self.ours is None or isinstance(self.ours, str):
             return None, None
         d = self.ours - self.paper
         return d, (100.0 * d / self.paper if self.paper else math.nan)
 
     @property
     def verdict(self):
-        """"ok", "OUT" or "-" (no tolerance stated)."""
+        """"ok", "OUT", "FAILED" (no result: its run failed) or "-" (no tolerance stated)."""
+        if self.ours == FAILED:
+            return FAILED
         d, pct = self.deviation
         if self.tol is None or d is None:
             return "-"

@@ -11,9 +11,9 @@ import csv
 
 import numpy as np
 
-from harness import options, plots, system
+from harness import options, plots, sweep, system
 from harness.errors import UserError
-from harness.report import Section
+from harness.report import FAILED, Section
 from harness.scenarios.table1 import run_cell
 
 NAME = "fig14"
@@ -34,13 +34,19 @@ def run(args, out):
     duration = args.duration if args.duration is not None else (QUICK_DURATION if args.quick else DURATION)
     if not (0.0 < duration <= 600.0):
         raise UserError(f"--duration {duration!r} must be in (0, 600] s")
-    r = run_cell({"road_class": 2, "speed": SPEED, "seed": args.seed, "duration": duration,
-                  "step": system.STEP, "record": True})
-    s = r["series"]
-    t = s["t"]
+    # one run, through the sweep: in a worker process (a crash there is reported, not
+    # suffered) and cached for --resume
+    r, = sweep.run(run_cell, [{"road_class": 2, "speed": SPEED, "seed": args.seed, "duration": duration,
+                               "step": system.STEP, "record": True}], jobs=getattr(args, "jobs", None),
+                   label="fig14 run")
     sec = Section(NAME, TITLE, f"python -m harness fig14 --seed {args.seed}",
                   f"systems/MotorcycleEhsa.ssp, class B, {SPEED:g} km/h, seed {args.seed}, {duration:g} s shown "
                   f"after the fade-in, step {system.STEP * 1e3:g} ms, scheme {system.SCHEME}")
+    if sweep.failed(r):
+        sec.add("mean electrical power", None, FAILED, "W", note=f"run FAILED: {r.reason}")
+        return sec
+    s = r["series"]
+    t = s["t"]
     sec.add("mean electrical power", None, r["P_mean"], "W", note="E_elec / t over the window")
     sec.add("RMS electrical power", None, r["P_rms"], "W", note="sqrt(mean P_elec^2)")
     sec.add("peak electrical power", None, float(s["absorber.P_elec"].max()), "W")

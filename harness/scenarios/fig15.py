@@ -11,7 +11,7 @@ stroke beyond 40 mm is the end-stop rubber's compression.
 import csv
 
 from harness import plots, sweep, system
-from harness.report import Section
+from harness.report import FAILED, Section
 from harness.scenarios.table2 import SPEEDS, WINDOW, bump_run
 
 NAME = "fig15"
@@ -30,7 +30,10 @@ def run(args, out):
                   f"scheme {system.SCHEME}")
     fig, ax = plots.figure(1, 3, size=(8.0, 2.6))
     rows = []
-    for r in res:
+    for t, r in zip(tasks, res):
+        if sweep.failed(r):
+            sec.add(f"{t['speed']:g} km/h: peak stroke", None, FAILED, "mm", note=f"run FAILED: {r.reason}")
+            continue
         s = r["series"]
         tt = s["t"] - r["t_front"]
         lab = f"{r['speed']:g} km/h"

@@ -23,7 +23,7 @@ import numpy as np
 
 from harness import options, plots, sweep, system
 from harness.drive import drive, sine
-from harness.report import Section
+from harness.report import FAILED, Section
 from harness.scenarios import table1, table2
 
 NAME = "fig16"
@@ -56,7 +56,11 @@ def run(args, out):
     res = sweep.run(_task, tasks, jobs=getattr(args, "jobs", None), label="efficiency runs")
     etas, e_el, e_me = [], 0.0, 0.0
     per = []
+    lost = []
     for t, r in zip(tasks[:-1], res[:-1]):
+        if sweep.failed(r):
+            lost.append((t["label"], r.reason))
+            continue
         if t["kind"] == "road":
             el, me = r["P_mean"] * r["duration"], r["P_mech"] * r["duration"]
         else:
@@ -77,13 +81,18 @@ def run(args, out):
                   f"15 Table I cells of the paper (seed 1, {duration:g} s each) + 3 Table II crossings; "
                   f"sine {amp * 1e3:g} mm at {freq:g} Hz on SpEhsa alone; step {system.STEP * 1e3:g} ms")
     sec.add("average efficiency (mean of E_elec/E_mech over the paper's runs)", PAPER_EFFICIENCY,
-            100.0 * float(np.mean(etas)), "%", note=f"{len(etas)} runs: 15 Table I cells + 3 bumps")
-    sec.add("energy-weighted efficiency (sum E_elec / sum E_mech)", PAPER_EFFICIENCY, 100.0 * e_el / e_me, "%")
-    sec.add("efficiency range over the runs", None, f"{100 * min(etas):.1f}..{100 * max(etas):.1f}", "%")
+            100.0 * float(np.mean(etas)) if etas else FAILED, "%", note=f"{len(etas)} runs: 15 Table I cells + 3 bumps"
+            + (f"; {len(lost)} FAILED, left out: " + ", ".join(lab for lab, _ in lost) if lost else ""))
+    sec.add("energy-weighted efficiency (sum E_elec / sum E_mech)", PAPER_EFFICIENCY,
+            100.0 * e_el / e_me if etas else FAILED, "%")
+    sec.add("efficiency range over the runs", None,
+            f"{100 * min(etas):.1f}..{100 * max(etas):.1f}" if etas else FAILED, "%")
     sec.add(f"efficiency, sine {amp * 1e3:g} mm {freq:g} Hz", None, 100.0 * eta_sine, "%",
             note="SpEhsa alone, whole periods")
     for label, el, me, eta in per:
         sec.add(f"efficiency {label}", None, 100.0 * eta, "%")
+    for label, reason in lost:
+        sec.add(f"efficiency {label}", None, FAILED, "%", note=f"run FAILED: {reason}")
     sec.note("Where the losses go: the gear train passes 0.98 x 0.95 x 0.87 = 81 % of the power that drives "
              "the generator; the generator keeps R/(R + R_i) of the rest (98.4 % at 6.80 ohm, 96.5 % at 3.01 "
              "ohm); the Coulomb friction (T_cu 0.0327 N.m on the generator shaft, 27 N at the stroke) takes a "
@@ -97,12 +106,14 @@ def run(args, out):
     ax[0][0].set_ylabel("power [W]")
     ax[0][0].set_title(f"sine {amp * 1e3:g} mm, {freq:g} Hz: efficiency {100 * eta_sine:.1f} %")
     ax[0][0].legend(fontsize=8)
-    s = res[-1]["series"]
-    ax[0][1].plot(s["t"], s["absorber.P_mech"], label="mechanical in (F v)")
-    ax[0][1].plot(s["t"], s["absorber.P_elec"], label="electrical out")
+    if not sweep.failed(res[-1]):
+        s = res[-1]["series"]
+        ax[0][1].plot(s["t"], s["absorber.P_mech"], label="mechanical in (F v)")
+        ax[0][1].plot(s["t"], s["absorber.P_elec"], label="electrical out")
     ax[0][1].set_xlabel("time [s]")
-    ax[0][1].set_title("class B road, 60 km/h")
-    ax[0][1].legend(fontsize=8)
+    ax[0][1].set_title("class B road, 60 km/h" + (" (run FAILED)" if sweep.failed(res[-1]) else ""))
+    if not sweep.failed(res[-1]):
+        ax[0][1].legend(fontsize=8)
     sec.figures.append(plots.save(fig, out / "fig16.png"))
     with open(out / "fig16_runs.csv", "w", newline="") as fh:
         w = csv.writer(fh)

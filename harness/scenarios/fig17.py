@@ -24,7 +24,7 @@ import numpy as np
 
 from harness import iso2631, options, plots, sweep, system
 from harness.errors import UserError
-from harness.report import Section
+from harness.report import FAILED, Section
 
 NAME = "fig17"
 TITLE = "Fig. 17: sprung-mass acceleration over a point obstacle, EHSA vs oil damper"
@@ -76,7 +76,6 @@ def run(args, out):
     tasks = [{"speed": args.speed, "rear_damper": r, "step": args.step} for r in (0, 1)]
     ehsa, oil = sweep.run(obstacle_run, tasks, jobs=getattr(args, "jobs", None), label="obstacle runs")
     fs = 1.0 / args.step
-    me, mo = measures(ehsa["a"], fs), measures(oil["a"], fs)
     sec = Section(NAME, TITLE, f"python -m harness fig17 --speed {args.speed:g}",
                   f"systems/MotorcycleEhsa.ssp, road mode 2 (cleat 20 x 100 mm), {args.speed:g} km/h, "
                   f"window -{PRE:g}..+{POST:g} s about the front wheel's arrival, step {args.step * 1e3:g} ms; "
@@ -84,6 +83,14 @@ def run(args, out):
     units = {"peak": "m/s2", "rms": "m/s2", "rms_wk": "m/s2", "crest": "1", "vdv": "m/s1.75"}
     names = {"peak": "peak |a|", "rms": "RMS a", "rms_wk": "Wk-weighted RMS a (ISO 2631-1)",
              "crest": "crest factor (weighted)", "vdv": "VDV (Wk, ISO 2631-1 eq. 8)"}
+    if sweep.failed(ehsa) or sweep.failed(oil):      # no comparison: each run that finished, alone
+        for r, lab in ((ehsa, "EHSA"), (oil, "oil damper")):
+            m = None if sweep.failed(r) else measures(r["a"], fs)
+            for k in ("peak", "rms", "rms_wk", "crest", "vdv"):
+                sec.add(f"{names[k]}, {lab}", None, FAILED if m is None else m[k], units[k],
+                        note=f"run FAILED: {r.reason}" if m is None else "")
+        return sec
+    me, mo = measures(ehsa["a"], fs), measures(oil["a"], fs)
     for k in ("peak", "rms", "rms_wk", "crest", "vdv"):
         sec.add(f"{names[k]}, EHSA", None, me[k], units[k])
         sec.add(f"{names[k]}, oil damper", None, mo[k], units[k],

@@ -14,17 +14,14 @@ electrical power. The regression damping is compared with eq. (5) for every load
 """
 
 import csv
-import os
-import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
 
 from fmu_src.sp_ehsa import drivetrain, generator
-from harness import bench, options, plots
+from harness import bench, options, plots, sweep
 from harness.errors import UserError
-from harness.report import Section
+from harness.report import FAILED, Section
 
 NAME = "fig9"
 TITLE = "Fig. 9: bench matrix (2.5-10 mm x 0.5-4 Hz x 2-94 ohm) and force loops at 10 mm, 0.5 Hz"
@@ -57,51 +54,16 @@ def run_case(task):
     return out
 
 
-class Progress:
-    """A one-line progress bar on stderr."""
-
-    def __init__(self, total, label, width=30, stream=None):
-        self.total, self.label, self.width = total, label, width
-        self.stream = stream or sys.stderr
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.done = 0
-        self.quarter = 0
-        self.t0 = time.perf_counter()
-        self._draw()
-
-    def step(self):
-        self.done += 1
-        self._draw()
-
-    def _draw(self):
-        k = int(self.width * self.done / max(self.total, 1))
-        el = time.perf_counter() - self.t0
-        text = f"{self.label} [{'#' * k}{'.' * (self.width - k)}] {self.done}/{self.total} {el:5.1f} s"
-        if self.tty:                      # redrawn in place
-            self.stream.write("\r" + text + ("\n" if self.done >= self.total else ""))
-        else:                             # a log: one line per quarter
-            q = 4 * self.done // max(self.total, 1)
-            if q > self.quarter or self.done == 0:
-                self.quarter = q
-                self.stream.write(text + "\n")
-        self.stream.flush()
+def task_name(task):
+    """A run's name in messages: its case, amplitude, frequency and load."""
+    label, A, f, R = task[:4]
+    return f"{label} {A * 1e3:g} mm {f:g} Hz {R:g} ohm"
 
 
 def run_all(tasks, jobs, label="fig9"):
-    """Run the tasks, in ``jobs`` processes (1: in this process), with a progress bar."""
-    bar = Progress(len(tasks), label)
-    results = []
-    if jobs == 1:
-        for t in tasks:
-            results.append(run_case(t))
-            bar.step()
-        return results
-    with ProcessPoolExecutor(max_workers=jobs) as ex:
-        futs = [ex.submit(run_case, t) for t in tasks]
-        for fu in as_completed(futs):
-            results.append(fu.result())
-            bar.step()
-    return results
+    """Run the tasks (``harness.sweep``: ``jobs`` spawned processes, 1: in this process;
+    a failed run comes back as a ``sweep.Failure``), in task order, with a progress bar."""
+    return sweep.run(run_case, tasks, jobs=jobs, label=f"{label} runs", name=task_name)
 
 
 def matrix(quick):
@@ -114,7 +76,7 @@ def run(args, out):
     if not (0.0 <= args.backlash <= 0.01):
         raise UserError(f"--backlash {args.backlash!r} m must be in [0, 0.01]")
     cycles = args.cycles if args.cycles is not None else (1 if args.quick else 3)
-    jobs = args.jobs or os.cpu_count() or 1
+    jobs = args.jobs or sweep.default_jobs()
     params = bench.bench_params(backlash=args.backlash)   # calibrates once, here
     amps, freqs, loads = matrix(args.quick)
     tasks = [("matrix", A, f, R, params, cycles, (A, f) == LOOP) for A in amps for f in freqs for R in loads]
@@ -123,8 +85,11 @@ def run(args, out):
     t0 = time.perf_counter()
     results = run_all(tasks, jobs)
     elapsed = time.perf_counter() - t0
-    key = {(r["label"], r["A"], r["f"], r["R"]): r for r in results}
+    key = {t[:4]: r for t, r in zip(tasks, results)}
+    lost = [r for r in results if sweep.failed(r)]
+    results = [r for r in results if not sweep.failed(r)]
     mat = [key[("matrix", A, f, R)] for A in amps for f in freqs for R in loads]
+    mat = [r for r in mat if not sweep.failed(r)]
 
     sec = Section(NAME, TITLE, "python -m harness fig9" + (" --quick" if args.quick else ""),
                   f"bench model: prototype set, K_gen = K_i = {params['K_gen']:.4g} V.s/rad (calibrated, Fig. 13), "
@@ -134,6 +99,10 @@ def run(args, out):
     loop = {R: key[("matrix", A, f, R)] for R in loads}
     for R in loads:
         r = loop[R]
+        if sweep.failed(r):
+            sec.add(f"c at {A * 1e3:g} mm {f:g} Hz, {R:g} ohm: fitted vs eq. (5)", None, FAILED, "N.s/m",
+                    note=f"run FAILED: {r.reason}")
+            continue
         sec.add(f"c at {A * 1e3:g} mm {f:g} Hz, {R:g} ohm: fitted vs eq. (5)", r["c_eq5"], r["c_fit"], "N.s/m",
                 tol=TOL_PCT, note=f"paper column: eq. (5) with our parameters; energy-equivalent "
                                   f"{r['c_energy']:.0f} N.s/m (friction included); F_peak {r['F_peak']:.1f} N")
@@ -141,27 +110,37 @@ def run(args, out):
     F_fric = params["T_cu"] * drivetrain.torque_gain(params, p_fwd)
     sc = key[("short circuit",) + LOOP + (bench.SHORT_CIRCUIT,)]
     oc = key[("open circuit",) + LOOP + (bench.OPEN_CIRCUIT,)]
-    sec.add("short circuit: c fitted vs eq. (5), R_c -> 0", sc["c_eq5"], sc["c_fit"], "N.s/m", tol=TOL_PCT,
-            note=f"maximum force {sc['F_peak']:.1f} N (paper: short circuit gives the maximum)")
-    sec.add("open circuit: friction force fitted vs T_cu B", F_fric, oc["F_fric_fit"], "N", tol=TOL_PCT,
-            note=f"c fitted {oc['c_fit']:.2f} N.s/m (eq. (5): 0); peak force {oc['F_peak']:.1f} N = friction "
-                 "+ inertia + re-engagement (paper: the minimum force)")
+    if sweep.failed(sc):
+        sec.add("short circuit: c fitted vs eq. (5), R_c -> 0", None, FAILED, "N.s/m", note=f"run FAILED: {sc.reason}")
+    else:
+        sec.add("short circuit: c fitted vs eq. (5), R_c -> 0", sc["c_eq5"], sc["c_fit"], "N.s/m", tol=TOL_PCT,
+                note=f"maximum force {sc['F_peak']:.1f} N (paper: short circuit gives the maximum)")
+    if sweep.failed(oc):
+        sec.add("open circuit: friction force fitted vs T_cu B", F_fric, FAILED, "N", note=f"run FAILED: {oc.reason}")
+    else:
+        sec.add("open circuit: friction force fitted vs T_cu B", F_fric, oc["F_fric_fit"], "N", tol=TOL_PCT,
+                note=f"c fitted {oc['c_fit']:.2f} N.s/m (eq. (5): 0); peak force {oc['F_peak']:.1f} N = friction "
+                     "+ inertia + re-engagement (paper: the minimum force)")
     big = [r for r in mat if r["A"] >= 0.005]
-    dev = [abs(r["c_fit"] / r["c_eq5"] - 1.0) * 100.0 for r in big]
-    worst = big[int(np.argmax(dev))]
-    sec.add("worst |c fitted / eq. (5) - 1| over the matrix, A >= 5 mm", None, max(dev), "%",
-            note=f"at {worst['A'] * 1e3:g} mm {worst['f']:g} Hz {worst['R']:g} ohm; median "
-                 f"{float(np.median(dev)):.2f} %")
+    if big:
+        dev = [abs(r["c_fit"] / r["c_eq5"] - 1.0) * 100.0 for r in big]
+        worst = big[int(np.argmax(dev))]
+        sec.add("worst |c fitted / eq. (5) - 1| over the matrix, A >= 5 mm", None, max(dev), "%",
+                note=f"at {worst['A'] * 1e3:g} mm {worst['f']:g} Hz {worst['R']:g} ohm; median "
+                     f"{float(np.median(dev)):.2f} %" + (f"; over the {len(big)} runs that finished" if lost else ""))
     small = [r for r in mat if r["A"] < 0.005]
     if small:
         dev2 = [abs(r["c_fit"] / r["c_eq5"] - 1.0) * 100.0 for r in small]
         sec.add("worst |c fitted / eq. (5) - 1|, 2.5 mm", None, max(dev2), "%",
                 note="the backlash is a fifth of the stroke there: the lost motion reaches into the "
                      "regression window" if args.backlash > 0 else "")
-    sec.add("largest energy audit error (relative)", None, max(abs(r["energy_error_rel"]) for r in results), "1",
-            note="E_mech - E_elec - E_loss - dE_stored over the window / E_mech, every run")
+    sec.add("largest energy audit error (relative)", None,
+            max((abs(r["energy_error_rel"]) for r in results), default=FAILED), "1",
+            note="E_mech - E_elec - E_loss - dE_stored over the window / E_mech, every run"
+            + (f" that finished ({len(lost)} FAILED)" if lost else ""))
+    r = key[("matrix", 0.010, freqs[-1], 2.0)]
     sec.add("mean electrical power, 10 mm 4 Hz 2 ohm" if not args.quick else "mean electrical power, 10 mm 2 Hz 2 ohm",
-            None, key[("matrix", 0.010, freqs[-1], 2.0)]["P_elec_mean"], "W")
+            None, FAILED if sweep.failed(r) else r["P_elec_mean"], "W", note=f"run FAILED: {r.reason}" if sweep.failed(r) else "")
 
     # --- CSV of the matrix
     with open(out / "fig9_matrix.csv", "w", newline="") as fh:
@@ -169,7 +148,7 @@ def run(args, out):
         w.writerow(["case", "amplitude_m", "frequency_Hz", "R_load_ohm", "F_peak_N", "c_energy_Nspm",
                     "c_fit_Nspm", "c_eq5_Nspm", "F_fric_fit_N", "P_elec_mean_W", "P_elec_peak_W",
                     "P_mech_mean_W", "energy_error_rel"])
-        for r in mat + [sc, oc]:
+        for r in mat + [r for r in (sc, oc) if not sweep.failed(r)]:
             w.writerow([r["label"], r["A"], r["f"], f"{r['R']:g}"] + [
                 f"{r[k]:.6g}" for k in ("F_peak", "c_energy", "c_fit", "c_eq5", "F_fric_fit", "P_elec_mean",
                                         "P_elec_peak", "P_mech_mean", "energy_error_rel")])
@@ -177,6 +156,8 @@ def run(args, out):
         w = csv.writer(fh)
         w.writerow(["R_load_ohm", "t_s", "x_m", "v_mps", "F_N"])
         for r in [loop[R] for R in loads] + [sc, oc]:
+            if sweep.failed(r):
+                continue
             for row in zip(*r["curves"]):
                 w.writerow([f"{r['R']:g}"] + [f"{q:.7g}" for q in row])
 
@@ -184,6 +165,8 @@ def run(args, out):
     fig, ax = plots.figure(2, 1, size=(6.0, 4.4))
     series = [("short circuit", sc)] + [(f"{R:g} ohm", loop[R]) for R in loads] + [("open circuit", oc)]
     for name, r in series:
+        if sweep.failed(r):
+            continue
         t, x, v, F = r["curves"]
         ax[0][0].plot(v, F, lw=0.9, label=name)
         ax[0][1].plot((x - bench.OFFSET) * 1e3, F, lw=0.9, label=name)

@@ -27,7 +27,7 @@ import numpy as np
 
 from harness import options, plots, sweep, system
 from harness.errors import UserError
-from harness.report import Section
+from harness.report import FAILED, Section
 
 NAME = "table1"
 TITLE = "Table I: harvested power by road class and speed (ISO 8608 A-E, 20-100 km/h)"
@@ -137,8 +137,9 @@ def sweep_cells(grid, duration, seeds, max_seeds, sem_target, step, jobs=None, s
                 progress=True):
     """Run every (class, speed) of ``grid`` with ``seeds`` seeds, then add seeds to the
     cells whose relative SEM of P_mean or P_rms is above ``sem_target`` % (at most
-    ``max_seeds``).
-    Returns {(class, speed): [result per seed]}."""
+    ``max_seeds``). A cell with a failed run (``sweep.Failure`` in its list) gets no
+    more seeds: it is reported as it stands, the failure marked.
+    Returns {(class, speed): [result or Failure per seed]}."""
     runs = {(c, v): [] for c, v, *_ in grid}
     next_seed = {k: 1 for k in runs}
     want = {k: seeds for k in runs}
@@ -155,6 +156,8 @@ def sweep_cells(grid, duration, seeds, max_seeds, sem_target, step, jobs=None, s
                                          progress=progress, label="Table I runs")):
             runs[(CLASSES[t["road_class"] - 1], t["speed"])].append(r)
         for k, rs in runs.items():
+            if any(sweep.failed(r) for r in rs):
+                continue
             rel = 100.0 * max(sweep.relative_sem([r["P_mean"] for r in rs]),
                               sweep.relative_sem([r["P_rms"] for r in rs]))
             if len(rs) < max_seeds and not rel < sem_target:
@@ -164,7 +167,12 @@ def sweep_cells(grid, duration, seeds, max_seeds, sem_target, step, jobs=None, s
 
 
 def summarise(rs):
-    """Cell statistics over its seeds."""
+    """Cell statistics over its seeds (the failed ones left out; all NaN, n = 0, when
+    every run failed)."""
+    rs = [r for r in rs if not sweep.failed(r)]
+    if not rs:
+        return {"n": 0, **{k: math.nan for k in ("P_mean", "sem_pct", "P_rms", "sem_rms_pct", "P_mech", "x_max",
+                                                  "x_min", "hits_per_min", "airborne", "duration")}}
     pm = [r["P_mean"] for r in rs]
     return {
         "n": len(rs),
@@ -195,6 +203,14 @@ def run(args, out):
     for c, v, paper in grid:
         s = stats[(c, v)]
         tag = "" if paper is not None else "not in the paper (dash); "
+        lost = [r for r in runs[(c, v)] if sweep.failed(r)]
+        if lost:
+            tag += (f"{len(lost)} of {len(runs[(c, v)])} runs FAILED (" + "; ".join(
+                f"seed {f.task['seed']}: {f.reason}" for f in lost) + "), left out; ")
+        if not s["n"]:
+            for what in ("RMS power", "mean power"):
+                sec.add(f"{c} {v:g} km/h: {what}", paper, FAILED, "W", note=tag.rstrip("; "))
+            continue
         sec.add(f"{c} {v:g} km/h: RMS power", paper, s["P_rms"], "W",
                 note=f"{tag}sqrt(mean P_elec^2); SEM {s['sem_rms_pct']:.1f} %")
         sec.add(f"{c} {v:g} km/h: mean power", paper, s["P_mean"], "W",
@@ -212,8 +228,8 @@ def _ratio_text(row):
 
 
 def _notes(sec, stats, duration):
-    worst = max(s["sem_pct"] for s in stats.values())
-    worst_rms = max(s["sem_rms_pct"] for s in stats.values())
+    worst = max((s["sem_pct"] for s in stats.values() if s["n"]), default=math.nan)
+    worst_rms = max((s["sem_rms_pct"] for s in stats.values() if s["n"]), default=math.nan)
     sec.note(f"Largest relative SEM over the grid: {worst:.2f} % (mean power), {worst_rms:.2f} % (RMS power) "
              f"(each cell: seeds x {duration:g} s; a cell gets seeds until its SEM is below the target "
              "or the seed limit).")
@@ -241,7 +257,8 @@ def _write(out, runs, stats):
         w.writerow(keys)
         for rs in runs.values():
             for r in rs:
-                w.writerow([r[k] for k in keys])
+                if not sweep.failed(r):
+                    w.writerow([r[k] for k in keys])
     with open(out / "table1_cells.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         keys = ["n", "P_mean", "sem_pct", "P_rms", "sem_rms_pct", "P_mech", "x_max", "x_min", "hits_per_min",

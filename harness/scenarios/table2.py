@@ -27,7 +27,7 @@ import numpy as np
 
 from harness import options, plots, sweep, system
 from harness.errors import UserError
-from harness.report import Section
+from harness.report import FAILED, Section
 
 NAME = "table2"
 TITLE = "Table II: average power over the 75 mm x 300 mm speed bump, 10/15/20 km/h"
@@ -128,23 +128,30 @@ def run(args, out):
                   f"{chord * 1e3:.0f} mm)")
     for paper, v in zip(PAPER, SPEEDS):
         r = res[("point contact", v)]
+        if sweep.failed(r):
+            sec.add(f"{v:g} km/h: average power over 1 s", paper, FAILED, "W", note=f"run FAILED: {r.reason}")
+            continue
         sec.add(f"{v:g} km/h: average power over 1 s", paper, r["P_avg"], "W",
                 note=f"point-contact tyres; stroke {r['x_min'] * 1e3:.1f}..{r['x_max'] * 1e3:.1f} mm "
                      f"(40 mm stroke), {r['stop_hits']} stop hits, rear tyre off {r['airborne_rear'] * 1e3:.0f} ms, "
                      f"efficiency {100 * r['E_window'] / r['E_mech_window']:.1f} %")
     for paper, v in zip(PAPER, SPEEDS):
         r = res[("rigid-wheel path", v)]
+        if sweep.failed(r):
+            sec.add(f"{v:g} km/h: rigid-wheel variant", paper, FAILED, "W", note=f"run FAILED: {r.reason}")
+            continue
         sec.add(f"{v:g} km/h: rigid-wheel variant", paper, r["P_avg"], "W",
                 note=f"bump_length {r['bump_length'] * 1e3:.0f} mm; stroke {r['x_min'] * 1e3:.1f}.."
                      f"{r['x_max'] * 1e3:.1f} mm, {r['stop_hits']} stop hits, "
                      f"rear tyre off {r['airborne_rear'] * 1e3:.0f} ms")
-    pc = [res[("point contact", v)]["P_avg"] for v in SPEEDS]
-    rw = [res[("rigid-wheel path", v)]["P_avg"] for v in SPEEDS]
+    pc = [sweep.value(res[("point contact", v)], "P_avg") for v in SPEEDS]
+    rw = [sweep.value(res[("rigid-wheel path", v)], "P_avg") for v in SPEEDS]
     sec.note("Growth with speed (15/10, 20/10 km/h): paper "
              f"{PAPER[1] / PAPER[0]:.2f}, {PAPER[2] / PAPER[0]:.2f}; point contact {pc[1] / pc[0]:.2f}, "
              f"{pc[2] / pc[0]:.2f}; rigid-wheel path {rw[1] / rw[0]:.2f}, {rw[2] / rw[0]:.2f}. "
              "Energy over the whole passage (J): " + ", ".join(
-                 f"{v:g} km/h {res[('point contact', v)]['E_total']:.1f} / {res[('rigid-wheel path', v)]['E_total']:.1f}"
+                 f"{v:g} km/h {sweep.value(res[('point contact', v)], 'E_total'):.1f} / "
+                 f"{sweep.value(res[('rigid-wheel path', v)], 'E_total'):.1f}"
                  for v in SPEEDS) + " (point contact / rigid-wheel path).")
     with open(out / "table2_runs.csv", "w", newline="") as fh:
         w = csv.writer(fh)
@@ -152,7 +159,8 @@ def run(args, out):
                 "u_peak", "P_peak", "stop_hits", "airborne_front", "airborne_rear", "step", "scheme"]
         w.writerow(["variant"] + keys)
         for (variant, _), r in res.items():
-            w.writerow([variant] + [r[k] for k in keys])
+            if not sweep.failed(r):
+                w.writerow([variant] + [r[k] for k in keys])
     fig, ax = plots.figure(1, 1, size=(6.0, 4.0))
     a = ax[0][0]
     a.plot(SPEEDS, PAPER, "kx-", ms=9, label="paper Table II")
