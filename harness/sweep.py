@@ -26,7 +26,8 @@ again; every other result is kept. A worker that saw its task raise is replaced 
 docs/system.md). A task that fails twice comes back as a ``Failure`` in its place in
 the results (its ``name``, from the task's inputs, and its ``reason``, one line); the
 scenario marks it in its table and ``harness.cli`` prints one line per failed run and
-exits 1. With ``jobs=1`` the task runs in this process: an exception is retried once
+exits 1. A ``UserError`` raised by a task (a mistake in what the user asked for, the same
+for every run) is not retried: it ends the sweep and reaches the CLI as before. With ``jobs=1`` the task runs in this process: an exception is retried once
 here; a crash ends the process (the runs finished before it are on disk, see below).
 On Dask, ``client.map(..., retries=1)`` retries an exception once (on any worker) and
 the scheduler reschedules the task of a dead worker (``allowed-failures``, default 3)
@@ -416,6 +417,8 @@ def _run_here(fn, tasks, todo, finished):
             try:
                 result = fn(tasks[i])
                 break
+            except UserError:
+                raise
             except Exception as e:      # KeyboardInterrupt and SystemExit go through
                 if _debug():
                     traceback.print_exc()
@@ -439,6 +442,8 @@ def _serve(conn):
         fn, task = msg
         try:
             reply = ("ok", fn(task))
+        except UserError as e:
+            reply = ("user", str(e))
         except BaseException as e:
             if _debug():
                 traceback.print_exc()
@@ -531,6 +536,8 @@ def _run_local(fn, tasks, todo, jobs, finished):
                 if msg is not None and msg[0] == "ok":
                     finished(i, msg[1])
                     continue
+                if msg is not None and msg[0] == "user":
+                    raise UserError(msg[1])
                 if msg is None:
                     w.proc.join(5.0)
                     reason = death_reason(w.proc.exitcode)
@@ -581,6 +588,8 @@ def _run_dask(fn, tasks, todo, scheduler, finished):
                     exc = f.exception()
                 except BaseException as e:      # cancelled
                     exc = e
+                if isinstance(exc, UserError):
+                    raise UserError(str(exc))
                 reason = exception_reason(exc)
                 if type(exc).__name__ == "KilledWorker":
                     reason = "worker process died on every attempt (Dask KilledWorker)"

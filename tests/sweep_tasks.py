@@ -22,11 +22,15 @@ def _attempt(task):
 
 def _misbehave(task, attempt):
     """Die (SIGKILL of this very process) or raise on the attempts ``task["fail"]`` names:
-    "kill-once", "raise-once" (first attempt only), "kill-always", "raise-always"."""
+    "kill-once", "raise-once" (first attempt only), "kill-always", "raise-always";
+    "user-always" raises the harness's UserError (a mistake in what was asked)."""
     mode = task.get("fail", "")
     if mode.endswith("always") or (mode.endswith("once") and attempt == 1):
         if mode.startswith("kill"):
             os.kill(os.getpid(), signal.SIGKILL)
+        if mode.startswith("user"):
+            from harness.errors import UserError
+            raise UserError(f"--x {task['x']} is not allowed")
         raise ValueError(f"refused input x = {task['x']}")
 
 

@@ -86,16 +86,28 @@ def clean_cells():
     return sweep.run(table1.run_cell, TASKS, jobs=2, progress=False)
 
 
-def test_dask_cluster_gives_the_same_numbers_as_local_processes(clean_cells):
+def test_dask_cluster_gives_the_same_numbers_as_local_processes(clean_cells, tmp_path):
     distributed = pytest.importorskip("distributed")
     local = clean_cells
     serial = sweep.run(table1.run_cell, TASKS[:1], jobs=1, progress=False)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
         remote = sweep.run(table1.run_cell, TASKS, scheduler=client, progress=False)
+        # failures on the cluster: an exception is retried (retries=1), a dead worker's task
+        # rescheduled, and what fails for good comes back by name, the others kept
+        tiny = _tiny_tasks(tmp_path, {1: "raise-once", 2: "raise-always", 3: "kill-once"}, n=5)
+        with sweep.session() as ses:
+            flaky = sweep.run(sweep_tasks.tiny, tiny, scheduler=client, progress=False, label="tiny runs")
     assert remote == local
     assert serial[0] == local[0]
     assert len({r["P_mean"] for r in local}) == 3, "different cells and seeds differ"
+    (tmp_path / "clean").mkdir()
+    clean = sweep.run(sweep_tasks.tiny, _tiny_tasks(tmp_path / "clean", n=5), jobs=1, progress=False)
+    assert all(_same(flaky[k], clean[k]) for k in (0, 1, 3, 4))
+    assert [len(_attempts(tmp_path, t)) for t in tiny] == [1, 2, 2, 2, 1]
+    bad = flaky[2]
+    assert sweep.failed(bad) and "id=t2" in bad.line() and "ValueError: refused input x = 2.5" in bad.line()
+    assert [f for _, f in ses.failures] == [bad]
 
 
 # --- failures: a worker killed mid-sweep, a task that raises, what is kept ------------------
@@ -153,6 +165,14 @@ def test_a_task_that_always_fails_is_reported_by_name_and_the_others_kept(tmp_pa
     assert "id=t4" in raised.line() and "ValueError: refused input x = 4.5" in raised.line()
     assert [f for _, f in ses.failures] == [killed, raised] or [f for _, f in ses.failures] == [raised, killed]
     assert {lab for lab, _ in ses.failures} == {"tiny runs"}
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_user_error_in_a_task_ends_the_sweep_without_retry(tmp_path, jobs):
+    tasks = _tiny_tasks(tmp_path, {0: "user-always"}, n=2)
+    with pytest.raises(UserError, match="--x 0.5 is not allowed"):
+        sweep.run(sweep_tasks.tiny, tasks, jobs=jobs, progress=False)
+    assert len(_attempts(tmp_path, tasks[0])) == 1, "the same for every run: not retried"
 
 
 def test_in_process_an_exception_is_retried_once_then_reported(tmp_path, clean):
