@@ -41,7 +41,8 @@ it, the runs stored there are removed first). The
 key is a SHA-256 over the function's name, the task (every value, floats exactly) and
 the content of everything the result depends on besides the task (``Store.depends``:
 the FMUs in ``fmus/``, the SSP in ``systems/``, and the Python sources of ``harness/``
-and ``fmu_src/``), so a rebuilt FMU or an edited harness never reuses a stale result.
+and ``fmu_src/``; and the versions of Python, numpy, scipy, FMPy and pythonfmu), so a
+rebuilt FMU, an edited harness or an upgraded package never reuses a stale result.
 
 ``sem(values)`` is the standard error of the mean used to size the runs.
 """
@@ -223,6 +224,18 @@ def default_depends():
     return files
 
 
+def _environment():
+    """Python's version and those of the numerical packages a run uses."""
+    from importlib import metadata
+    parts = [sys.version]
+    for pkg in ("numpy", "scipy", "fmpy", "pythonfmu"):
+        try:
+            parts.append(f"{pkg} {metadata.version(pkg)}")
+        except metadata.PackageNotFoundError:
+            parts.append(f"{pkg} -")
+    return "\n".join(parts)
+
+
 def _canonical(obj):
     """A deterministic text of a task: dict keys sorted, floats exact (hex), types
     tagged (1, 1.0 and True differ). Refuses what it cannot name exactly."""
@@ -257,9 +270,10 @@ class Store:
         self._warned = False
 
     def digest(self):
-        """SHA-256 over the names and contents of ``depends`` (computed once)."""
+        """SHA-256 over the names and contents of ``depends`` and the versions of Python
+        and of the packages the numbers go through (computed once)."""
         if self._digest is None:
-            h = hashlib.sha256()
+            h = hashlib.sha256(_environment().encode())
             root = _root()
             for p in self.depends:
                 p = Path(p)
