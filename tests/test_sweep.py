@@ -329,3 +329,28 @@ def test_table1_interrupted_then_resumed_is_bit_identical(tmp_path, monkeypatch)
         assert (tmp_path / "cut" / name).read_bytes() == (tmp_path / "whole" / name).read_bytes(), name
     strip = lambda p: re.sub(r"\(\d+\.\d s\)", "", p.read_text())     # noqa: E731  (the wall time)
     assert strip(tmp_path / "cut" / "table1.md") == strip(tmp_path / "whole" / "table1.md")
+
+
+@pytest.mark.parametrize("scenario", ["table1", "table2", "fig9", "fig14", "fig15", "fig16", "fig17"])
+def test_every_sweep_scenario_survives_its_runs_failing(scenario, tmp_path, monkeypatch, capsys):
+    """Every run of the scenario fails (the sweep is replaced by one that reports each task
+    as a dead worker): the scenario still writes its section, marks FAILED rows, and the
+    command names every run and exits 1."""
+    from harness import cli
+    seen = []
+
+    def all_fail(fn, tasks, jobs=None, scheduler=None, progress=True, label="runs", name=None):
+        out = [sweep.Failure(t, "worker process died (SIGSEGV)", 2, name=(name or sweep.describe)(t))
+               for t in tasks]
+        sweep._SESSION.failures += [(label, f) for f in out]
+        seen.extend(out)
+        return out
+
+    monkeypatch.setattr(sweep, "run", all_fail)
+    monkeypatch.setattr(table1, "_plot", lambda out, stats: out / "table1.png")
+    code = cli.main([scenario, "--quick", "--jobs", "1", "--out", str(tmp_path)])
+    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("harness: error:")]
+    assert code == 1 and seen
+    assert len(err) == len(seen) and all(f"{scenario}: run " in line and "SIGSEGV" in line for line in err)
+    md = (tmp_path / f"{scenario}.md").read_text()
+    assert "| FAILED |" in md and f"{len(seen)} run(s) failed" in md

@@ -50,7 +50,8 @@ def run(args, out):
             rows.append((r["speed"], tt[k], s["bike.x_shock"][k], s["absorber.u_gen"][k], s["absorber.P_elec"][k]))
     for a in (ax[0][0], ax[1][0], ax[2][0]):
         a.axvspan(0.0, WINDOW, color="0.9", zorder=0)
-        a.legend(loc="upper right", fontsize=8)
+        if rows:
+            a.legend(loc="upper right", fontsize=8)
     ax[0][0].axhline(40.0, color="k", lw=0.6, ls=":")
     ax[0][0].set_ylabel("stroke [mm]")
     ax[0][0].set_title("a) rear shock displacement (compression +; > 40 mm: on the end stop)")

@@ -176,7 +176,8 @@ def run(args, out):
     ax[0][1].set_xlabel("displacement [mm]")
     ax[0][1].set_ylabel("force [N]")
     ax[0][1].set_title("b) force-displacement")
-    ax[0][1].legend(fontsize=7, loc="upper left")
+    if any(not sweep.failed(r) for _, r in series):
+        ax[0][1].legend(fontsize=7, loc="upper left")
     sec.figures.append(plots.save(fig, out / "fig9.png"))
 
     fig, ax = plots.figure(2, 1, size=(5.5, 4.0))
