@@ -464,6 +464,8 @@ def _serve(conn):
             reply = ("error", exception_reason(e))
         try:
             conn.send(reply)
+        except OSError:                 # the parent is gone
+            return
         except Exception as e:          # an unpicklable result: pickling fails before writing
             conn.send(("error", f"the result cannot be sent back: {exception_reason(e)}"))
 

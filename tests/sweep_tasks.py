@@ -41,6 +41,12 @@ def tiny(task):
     return {"id": task["id"], "y": math.sin(x) * math.exp(-x / 7.0), "series": np.linspace(0.0, x, 5)}
 
 
+def unpicklable(task):
+    """A result that cannot travel back from a worker (it holds a generator)."""
+    _attempt(task)
+    return {"id": task["id"], "gen": (k for k in range(3))}
+
+
 def real_cell(task):
     """``table1.run_cell`` on the task's cell, misbehaving first as ``tiny`` does."""
     _misbehave(task, _attempt(task))

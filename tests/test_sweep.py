@@ -175,6 +175,11 @@ def test_a_user_error_in_a_task_ends_the_sweep_without_retry(tmp_path, jobs):
     assert len(_attempts(tmp_path, tasks[0])) == 1, "the same for every run: not retried"
 
 
+def test_a_result_that_cannot_be_sent_back_is_a_failure(tmp_path):
+    res = sweep.run(sweep_tasks.unpicklable, _tiny_tasks(tmp_path, n=2), jobs=2, progress=False)
+    assert all(sweep.failed(r) and "the result cannot be sent back: TypeError" in r.reason for r in res)
+
+
 def test_in_process_an_exception_is_retried_once_then_reported(tmp_path, clean):
     tasks = _tiny_tasks(tmp_path, {0: "raise-once", 3: "raise-always"})
     res = sweep.run(sweep_tasks.tiny, tasks, jobs=1, progress=False)
