@@ -11,7 +11,7 @@ stroke beyond 40 mm is the end-stop rubber's compression.
 import csv
 
 from harness import plots, sweep, system
-from harness.report import Section
+from harness.report import FAILED, Section
 from harness.scenarios.table2 import SPEEDS, WINDOW, bump_run
 
 NAME = "fig15"
@@ -30,7 +30,10 @@ def run(args, out):
                   f"scheme {system.SCHEME}")
     fig, ax = plots.figure(1, 3, size=(8.0, 2.6))
     rows = []
-    for r in res:
+    for t, r in zip(tasks, res):
+        if sweep.failed(r):
+            sec.add(f"{t['speed']:g} km/h: peak stroke", None, FAILED, "mm", note=f"run FAILED: {r.reason}")
+            continue
         s = r["series"]
         tt = s["t"] - r["t_front"]
         lab = f"{r['speed']:g} km/h"
@@ -47,7 +50,8 @@ def run(args, out):
             rows.append((r["speed"], tt[k], s["bike.x_shock"][k], s["absorber.u_gen"][k], s["absorber.P_elec"][k]))
     for a in (ax[0][0], ax[1][0], ax[2][0]):
         a.axvspan(0.0, WINDOW, color="0.9", zorder=0)
-        a.legend(loc="upper right", fontsize=8)
+        if rows:
+            a.legend(loc="upper right", fontsize=8)
     ax[0][0].axhline(40.0, color="k", lw=0.6, ls=":")
     ax[0][0].set_ylabel("stroke [mm]")
     ax[0][0].set_title("a) rear shock displacement (compression +; > 40 mm: on the end stop)")
