@@ -48,7 +48,8 @@ monolithic model of absorber plus vehicle, tests/test_coupling.py).
 import math
 
 import numpy as np
-from scipy.integrate import quad, solve_ivp
+from scipy.integrate import LSODA, Radau, quad
+from scipy.optimize import brentq
 
 #: README parameter table (motorcycle set), written out by hand
 DEFAULTS = {
@@ -100,20 +101,66 @@ class _Stalled(Exception):
     pass
 
 
-def _solve(rhs, span, y, jac, events):
-    """solve_ivp with METHOD; should LSODA stall (it can, at rtol 1e-11, on the stiff
-    current) or lose an event's bracket, the same interval again with Radau."""
-    budget = [20000]
+_SOLVERS = {"LSODA": LSODA, "Radau": Radau}
+
+
+def _march(rhs, jac, events, t0, y0, t1, outs, record, method=METHOD):
+    """Integrate one regime from t0 towards t1 until its first event.
+
+    ``events``: [(g, direction, what)]: an event fires where g crosses zero in its
+    direction (g(t0) on the far side of zero does not count: a switch just made).
+    ``record(t, y)`` is called at each time of ``outs`` (ascending) reached before the
+    event; those times are removed from ``outs``. Returns (y, t, index of the event
+    or None at t1). Should LSODA stall (it can, at rtol 1e-11, on the stiff current),
+    the regime is integrated again with Radau."""
+    budget = [20000 if method == "LSODA" else 10 ** 9]
 
     def counted(t, yy):
         budget[0] -= 1
         if budget[0] < 0:
             raise _Stalled
         return rhs(t, yy)
+    pending = list(outs)
     try:
-        return solve_ivp(counted, span, y, method=METHOD, jac=jac, rtol=RTOL, atol=ATOL, events=events)
-    except (_Stalled, ValueError):  # ValueError: an event's root bracket lost to interpolation
-        return solve_ivp(rhs, span, y, method="Radau", jac=jac, rtol=RTOL, atol=ATOL, events=events)
+        solver = _SOLVERS[method](counted, t0, y0, t1, rtol=RTOL, atol=ATOL, jac=jac)
+        g_old = [g(t0, y0) for g, _d, _w in events]
+        while solver.status == "running":
+            msg = solver.step()
+            if solver.status == "failed":
+                raise RuntimeError(f"{method}: {msg}")
+            ta, tb, yb = solver.t_old, solver.t, solver.y
+            sol = None
+            first = None
+            g_new = []
+            for j, (g, direction, _what) in enumerate(events):
+                gb = g(tb, yb)
+                g_new.append(gb)
+                if (direction > 0 and g_old[j] < 0.0 <= gb) or (direction < 0 and g_old[j] > 0.0 >= gb):
+                    sol = sol or solver.dense_output()
+                    ga = g(ta, sol(ta))
+                    if (ga < 0.0) == (gb < 0.0):   # the interpolant already past it at ta
+                        te = ta
+                    else:
+                        te = brentq(lambda s: g(s, sol(s)), ta, tb, xtol=1e-15, rtol=1e-15)
+                    if first is None or te < first[0]:
+                        first = (te, j)
+            end = first[0] if first else tb
+            while pending and pending[0] <= end:
+                tk = pending.pop(0)
+                if tk == tb and first is None:
+                    record(tk, yb.copy())
+                else:
+                    sol = sol or solver.dense_output()
+                    record(tk, sol(tk))
+            if first is not None:
+                outs[:] = pending
+                sol = sol or solver.dense_output()
+                return sol(first[0]), first[0], first[1]
+            g_old = g_new
+        outs[:] = pending
+        return solver.y.copy(), solver.t, None
+    except _Stalled:
+        return _march(rhs, jac, events, t0, y0, t1, outs, record, "Radau")
 
 
 def _sign(*values):
@@ -340,32 +387,21 @@ class Reference:
         return z
 
     # ------------------------------------------------------------ integration
-    def integrate(self, y, z, t0, t1, make_block, vel_of):
+    def integrate(self, y, z, t0, t1, make_block, vel_of, t_out=(), record=None):
         """Integrate [t0, t1] through every regime switch. ``make_block(z)`` returns
-        (Block, rhs, jac) for a regime, ``vel_of(t, y)`` the clamp speed."""
+        (Block, rhs, jac) of a regime, ``vel_of(t, y)`` the clamp speed; ``record(t, y, z)``
+        is called at each time of ``t_out`` (ascending, within (t0, t1])."""
         t = t0
-        y = np.asarray(y, float)
-        switches = 0
-        while t < t1:
+        y = np.array(y, float)
+        outs = list(t_out)
+        for switches in range(MAX_SWITCHES):
             blk, rhs, jac = make_block(z)
             ev = blk.events()
-            fns = []
-            for f, direction, _what in ev:
-                f.terminal = True
-                f.direction = direction
-                fns.append(f)
-            sol = _solve(rhs, (t, t1), y, jac, fns)
-            if not sol.success:
-                raise RuntimeError(sol.message)
-            y, t = sol.y[:, -1].copy(), sol.t[-1]
-            if sol.status == 1:
-                j = next(j for j, te in enumerate(sol.t_events) if len(te))
-                y, t = sol.y_events[j][0].copy(), sol.t_events[j][0]
-                z = self.switch(z, ev[j][2], y, blk.off, vel_of(t, y))
-                switches += 1
-                if switches > MAX_SWITCHES:
-                    raise RuntimeError(f"more than {MAX_SWITCHES} regime switches at t = {t}")
-        return y, z
+            y, t, hit = _march(rhs, jac, ev, t, y, t1, outs, lambda tt, yy, z=z: record(tt, yy, z))
+            if hit is None:
+                return y, z
+            z = self.switch(z, ev[hit][2], y, blk.off, vel_of(t, y))
+        raise RuntimeError(f"more than {MAX_SWITCHES} regime switches before t = {t}")
 
     # ------------------------------------------------------------ end stops
     def stops(self, x0, v, h):
@@ -403,13 +439,16 @@ class Reference:
 
     # ------------------------------------------------------------ a prescribed run
     def run(self, knots, T_seg, h, R_load=5.0, v_bus=12.0):
-        """Drive with the stroke piecewise linear between ``knots``; per-step outputs."""
+        """Drive with the stroke piecewise linear between ``knots``; per-step outputs.
+        R_load and v_bus are constants or one value per step (held over it)."""
         knots = np.asarray(knots, float)
         m = int(round(T_seg / h))
         assert abs(m * h - T_seg) < 1e-9 * T_seg, "T_seg must be a multiple of h"
         slopes = np.diff(knots) / T_seg
         n = m * len(slopes)
-        y, z = self.start_block(slopes[0], R_load, v_bus)
+        R_seq = np.broadcast_to(np.asarray(R_load, float), (n,))
+        vb_seq = np.broadcast_to(np.asarray(v_bus, float), (n,))
+        y, z = self.start_block(slopes[0], R_seq[0], vb_seq[0])
         y = np.asarray(y, float)
         p = self.p
         E0 = self.stored(y, z, knots[0])
@@ -417,52 +456,72 @@ class Reference:
                  "E_fric", "E_copper", "E_belt", "E_diode", "E_machine", "E_stop", "E_stored", "E_gear", "E_loss",
                  "x", "v")
         out = {k: np.empty(n) for k in names}
-        w_stop = 0.0
-        for k in range(n):
+        states = [None] * n          # (y, z) at the end of each step
+        # pieces: runs of steps with the same clamp speed, R_load and v_bus
+        k = 0
+        while k < n:
             j = k // m
-            vc = slopes[j]
-            x0 = knots[j] + vc * (k - j * m) * h
-            t0 = k * h
+            vc, R, vb = slopes[j], float(R_seq[k]), float(vb_seq[k])
+            k_end = k + 1
+            while k_end < n and k_end // m == j and R_seq[k_end] == R and vb_seq[k_end] == vb:
+                k_end += 1
             z["sF"] = self.sign_of_belt_force(y[D], y[U], vc, z)   # v_c may jump at a knot
+            if self.mode == 2 and z["cond"] == 0:                  # and v_bus: a blocked bridge may conduct
+                emf, th = p["K_gen"] * self.G * y[U], vb + 2.0 * p["V_f"]
+                z["cond"] = 1 if emf > th else (-1 if emf < -th else 0)
 
-            def make_block(zz, vc=vc):
-                blk = self.block(zz, lambda t, yy: vc, None, 0, R_load, v_bus)
+            def make_block(zz, vc=vc, R=R, vb=vb):
+                blk = self.block(zz, lambda t, yy: vc, None, 0, R, vb)
 
                 def jac(t, yy):
                     J = np.zeros((N_BLOCK, N_BLOCK))
                     blk.jac_into(J, t, yy)
                     return J
                 return blk, blk.deriv, jac
-            imp0 = y[IMP]
-            y, z = self.integrate(y, z, t0, t0 + h, make_block, lambda t, yy, vc=vc: vc)
-            imp_b = y[IMP] - imp0
+
+            def record(t, yy, zz, k0=k):
+                states[int(round(t / h)) - 1] = (np.array(yy), dict(zz))
+            y, z = self.integrate(y, z, k * h, k_end * h, make_block, lambda t, yy, vc=vc: vc,
+                                  t_out=[(q + 1) * h for q in range(k, k_end)], record=record)
+            states[k_end - 1] = (y.copy(), dict(z))
+            k = k_end
+        # outputs per step
+        imp_prev, w_stop = 0.0, 0.0
+        for k in range(n):
+            j = k // m
+            vc = slopes[j]
+            R, vb = float(R_seq[k]), float(vb_seq[k])
+            x0 = knots[j] + vc * (k - j * m) * h
+            yk, zk = states[k]
+            imp_b = yk[IMP] - imp_prev
+            imp_prev = yk[IMP]
             imp_s, w_s, f_s = self.stops(x0, vc, h)
             w_stop += w_s
             x1 = x0 + vc * h
             out["x"][k], out["v"][k] = x1, vc
             out["F_mean"][k] = (imp_b + imp_s) / h
-            out["F_end"][k] = self.belt(y[D], y[U], vc, z["side"]) + f_s
+            out["F_end"][k] = self.belt(yk[D], yk[U], vc, zk["side"]) + f_s
             out["F_stop"][k] = f_s
-            out["omega_gen"][k] = self.G * y[U]
-            out["i_gen"][k] = y[I]
-            out["d_belt"][k] = y[D]
+            out["omega_gen"][k] = self.G * yk[U]
+            out["i_gen"][k] = yk[I]
+            out["d_belt"][k] = yk[D]
             if self.mode == 2:
-                out["u_gen"][k] = (math.copysign(v_bus + 2 * p["V_f"], y[I]) if y[I] != 0.0
-                                   else p["K_gen"] * self.G * y[U])
-                out["i_dc"][k] = abs(y[I])
+                out["u_gen"][k] = (math.copysign(vb + 2 * p["V_f"], yk[I]) if yk[I] != 0.0
+                                   else p["K_gen"] * self.G * yk[U])
+                out["i_dc"][k] = abs(yk[I])
             else:
-                out["u_gen"][k] = (self.resistance(self.pol(z), R_load) - p["R_i"]) * y[I]
+                out["u_gen"][k] = (self.resistance(self.pol(zk), R) - p["R_i"]) * yk[I]
                 out["i_dc"][k] = 0.0
-            out["E_mech"][k] = y[WB] + w_stop
-            out["E_elec"][k] = y[EEL]
-            out["E_fric"][k] = y[EFR]
-            out["E_copper"][k] = y[ECU]
-            out["E_diode"][k] = y[EDI]
-            out["E_belt"][k] = y[EBE]
-            out["E_machine"][k] = y[EMA]
+            out["E_mech"][k] = yk[WB] + w_stop
+            out["E_elec"][k] = yk[EEL]
+            out["E_fric"][k] = yk[EFR]
+            out["E_copper"][k] = yk[ECU]
+            out["E_diode"][k] = yk[EDI]
+            out["E_belt"][k] = yk[EBE]
+            out["E_machine"][k] = yk[EMA]
             pen = max(0.0, x1 - p["stroke"]) + max(0.0, -x1)
             out["E_stop"][k] = w_stop - 0.5 * p["k_stop"] * pen * pen    # work less what they hold
-            out["E_stored"][k] = self.stored(y, z, x1) - E0
+            out["E_stored"][k] = self.stored(yk, zk, x1) - E0
         out["E_loss"] = out["E_mech"] - out["E_elec"] - out["E_stored"]
         out["E_gear"] = (out["E_loss"] - out["E_fric"] - out["E_copper"] - out["E_diode"] - out["E_belt"]
                          - out["E_machine"] - out["E_stop"])
