@@ -1,14 +1,25 @@
-"""SP-EHSA physics: eq. (4)-(5), asymmetry, energy audit, passivity, numerics."""
+"""SP-EHSA physics: eq. (4)-(5), asymmetry, energy audit, passivity, numerics.
+
+Expected values come from the paper's equations written out here or in
+tests/reference_spehsa.py (eq4_mass, eq5_damping, Reference), never from the model's
+own functions. Hand numbers for the default table: G = 13.5/0.020 = 675 rad/m,
+eta = 0.98 * 0.95 * 0.87 = 0.80997, the Coulomb force while the stroke drives the
+train T_cu G/eta = 0.0327 * 675/0.80997 = 27.25 N.
+"""
 
 import math
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 from conftest import run_sine
 from fmu_src.sp_ehsa import drivetrain, generator
 from fmu_src.sp_ehsa.absorber import Absorber
+from reference_spehsa import Reference, eq4_mass, eq5_damping
+
+G_HAND = 13.5 / 0.020
+ETA_HAND = 0.98 * 0.95 * 0.87
+F_COULOMB = 0.0327 * G_HAND / ETA_HAND          # 27.25 N
 
 
 def _ideal(p, **kw):
@@ -48,8 +59,27 @@ def test_damping_slope_is_eq5(motorcycle, R):
     rows, rec = _record_force()
     run_sine(p, amp=0.01, freq=1.0, t_end=3.0, R_load=R, record=rec)
     m, c, _ = _fit_sine_force(rows, 0.01, 1.0, 1e-3)
-    assert c == pytest.approx(generator.c_eq(p, R, 2 * np.pi), rel=2e-3)
-    assert m == pytest.approx(drivetrain.m_eq(p), rel=1e-2)
+    assert c == pytest.approx(eq5_damping(p, R, 2 * np.pi), rel=2e-3)
+    assert m == pytest.approx(eq4_mass(p, 1 / 0.98, 1 / 0.95, 1 / 0.87), rel=1e-2)
+
+
+@pytest.mark.parametrize("R", [2.0, 15.0])
+def test_efficiency_by_power_flow_gives_eq5_while_the_stroke_drives(motorcycle, R):
+    """efficiency_model 1 (the default): while the belt drives the generator (both
+    strokes, the electrical force dominating) each stage takes 1/eta, so the slope is
+    eq. (5) exactly as in the paper's convention; friction adds +-T_cu G/eta."""
+    p = dict(motorcycle, load_mode=1, k_c=1e9, backlash=0.0, efficiency_model=1)
+    rows, rec = _record_force()
+    run_sine(p, amp=0.01, freq=1.0, t_end=3.0, R_load=R, record=rec)
+    amp, w = 0.01, 2 * np.pi
+    t = np.array([r[0] for r in rows]) - 0.5e-3
+    f = np.array([r[1] for r in rows])
+    v, a = amp * w * np.cos(w * t), -amp * w * w * np.sin(w * t)
+    keep = (t > 1.0) & (np.abs(v) > 0.3 * amp * w)      # the rotor well out of the friction band
+    A = np.c_[a, v, np.sign(v)][keep]
+    (m, c, fc), *_ = np.linalg.lstsq(A, f[keep], rcond=None)
+    assert c == pytest.approx(eq5_damping(p, R, w), rel=2e-3)
+    assert fc == pytest.approx(F_COULOMB, rel=1e-2)
 
 
 def test_eq4_matches_hand_value(motorcycle):
@@ -76,10 +106,10 @@ def test_compression_extension_asymmetry(motorcycle):
     v_min = 0.2 * amp * 2 * np.pi * freq  # keep away from the switch at v = 0
     _, c_comp, _ = _fit_sine_force(rows, amp, freq, 1e-3, select=lambda v: v > v_min)
     _, c_ext, _ = _fit_sine_force(rows, amp, freq, 1e-3, select=lambda v: v < -v_min)
-    expected = (p["R_ext"] + p["R_i"]) / (p["R_comp"] + p["R_i"])
+    expected = (3.01 + 0.108) / (6.80 + 0.108)
     assert c_comp / c_ext == pytest.approx(expected, rel=1e-2)
-    assert c_comp == pytest.approx(generator.c_eq(p, p["R_comp"]), rel=1e-2)
-    assert c_ext == pytest.approx(generator.c_eq(p, p["R_ext"]), rel=1e-2)
+    assert c_comp == pytest.approx(eq5_damping(p, 6.80), rel=1e-2)
+    assert c_ext == pytest.approx(eq5_damping(p, 3.01), rel=1e-2)
 
 
 def _closure(a):
@@ -151,7 +181,7 @@ def test_direction_dependent_efficiency_never_creates_energy(motorcycle):
     base = dict(motorcycle, load_mode=1, T_cu=0.0)
     a0 = run_sine(dict(base, efficiency_model=0), amp=0.01, freq=3.0, t_end=2.0, R_load=1e8)
     a1 = run_sine(dict(base, efficiency_model=1), amp=0.01, freq=3.0, t_end=2.0, R_load=1e8)
-    ke_peak = 0.5 * drivetrain.reflected_mass(base) * (0.01 * 2 * np.pi * 3.0) ** 2
+    ke_peak = 0.5 * eq4_mass(base, 1.0, 1.0, 1.0) * (0.01 * 2 * np.pi * 3.0) ** 2
     assert abs(a0.E["gear"]) < 0.05 * ke_peak            # no net loss: energy was created back
     assert a1.E["gear"] > 0.5 * ke_peak                   # a real train loses every stroke
     assert a1.E["mech"] > a0.E["mech"]                    # the loss is drawn from the stroke
@@ -159,13 +189,16 @@ def test_direction_dependent_efficiency_never_creates_energy(motorcycle):
 
 def test_piecewise_linear_input_independent_of_communication_step(motorcycle):
     """A stroke that is exactly piecewise linear on a 10 ms grid is the same input at
-    1, 2, 5 and 10 ms steps: the result must not depend on the host's step."""
+    1, 2, 5 and 10 ms steps, and the FMU cuts the longer steps into the same 1 ms
+    (h_max) pieces: F_end, E_elec, E_mech and the rotor speed at every knot agree to
+    round-off (1e-10 of their scale)."""
     p = dict(motorcycle)
     rng = np.random.default_rng(3)
     knots = 0.02 + np.cumsum(rng.normal(0.0, 6e-4, 301))  # 3 s of 10 ms segments
     knots = np.clip(knots, 0.004, 0.036)
 
     def run(h):
+        rows = []
         a = Absorber(p)
         sub = int(round(0.01 / h))
         v0 = (knots[1] - knots[0]) / 0.01
@@ -174,64 +207,54 @@ def test_piecewise_linear_input_independent_of_communication_step(motorcycle):
             v = (knots[j + 1] - knots[j]) / 0.01
             for s in range(sub):
                 a.step(knots[j] + v * s * h, v, 5.0, 0.0, h)
-        return a.E["elec"], a.E["mech"], a.F_end
+            rows.append((a.F_end, a.E["elec"], a.E["mech"], a.u))
+        return np.array(rows)
 
     ref = run(1e-3)
+    assert ref[-1, 1] > 1.0
     for h in (2e-3, 5e-3, 1e-2):
-        e, m, f = run(h)
-        assert e == pytest.approx(ref[0], rel=2e-3)
-        assert m == pytest.approx(ref[1], rel=2e-3)
+        got = run(h)
+        assert np.all(np.abs(got - ref) <= 1e-10 * np.abs(ref).max(axis=0)), (h, np.abs(got - ref).max(axis=0))
 
 
 def test_substep_convergence(motorcycle):
-    """Halving the largest substep changes the harvested energy less and less."""
+    """h_max 1 ms, 0.25 ms, 62.5 us (backlash 0.5 mm): the harvested energy, booked by
+    the trapezoidal rule, converges at second order (successive differences shrink
+    16x; 10..25 accepted); the absorbed energy, an impulse exact within a regime, at
+    first order, through the switches located to h_max/128 (4x; 2..8 accepted)."""
     p = dict(motorcycle, backlash=5e-4)
-    e = [run_sine(dict(p, h_max=hm), amp=0.01, freq=2.0, t_end=2.0).E["elec"]
-         for hm in (1e-3, 2.5e-4, 6.25e-5)]
-    assert abs(e[1] - e[2]) <= abs(e[0] - e[2]) + 1e-12
-    assert abs(e[0] - e[2]) < 5e-3 * e[2]
-
-
-def _reference(p, amp, freq, t_end, R_load, v_bus=0.0):
-    """solve_ivp of the same right-hand side, the stroke velocity exact."""
-    a = Absorber(p)
-    w = 2 * np.pi * freq
-
-    def vel(t):
-        return amp * w * math.cos(w * t)
-
-    def f(t, s):
-        d, u, i = s[:3]
-        v = vel(t)
-        ds = a.rhs((d, u, i), v, R_load, v_bus)
-        return ds + [a.p["R_comp"] * 0 + (R_load * i * i if a.mode == 1 else 0.0)]
-    s0 = [0.0, vel(0.0), 0.0]
-    key = a.regime(0.0, s0[1], 0.0, s0[1], v_bus)
-    s0[2] = a._quasi_static_current(key, s0[1], R_load, v_bus)
-    sol = solve_ivp(f, (0.0, t_end), s0 + [0.0], method="Radau", rtol=1e-9, atol=1e-12, max_step=2e-3)
-    return sol.y[3, -1]
+    runs = [run_sine(dict(p, h_max=hm), amp=0.01, freq=2.0, t_end=1.0) for hm in (1e-3, 2.5e-4, 6.25e-5)]
+    e = [a.E["elec"] for a in runs]
+    m = [a.E["mech"] for a in runs]
+    assert 10.0 < (e[0] - e[1]) / (e[1] - e[2]) < 25.0, e
+    assert 2.0 < (m[0] - m[1]) / (m[1] - m[2]) < 8.0, m
+    assert abs(e[0] - e[2]) < 2e-5 * e[2]
 
 
 @pytest.mark.parametrize("L_i", [1e-6, 5e-5, 1e-3])
 def test_current_never_limits_the_step(motorcycle, L_i):
-    """The electrical time constant L_i/(R_i+R) is 0.1 us .. 0.2 ms here; the exact
-    update keeps a 1 ms step accurate for every L_i, against a stiff reference solver."""
-    p = dict(motorcycle, load_mode=1, T_cu=0.0, L_i=L_i)
-    amp, freq, R, T = 0.01, 2.0, 5.0, 1.0
-    ref = _reference(p, amp, freq, T, R)
+    """The electrical time constant L_i/(R_i+R) is 0.2 us .. 0.2 ms here; at the default
+    1 ms step (h_max 1 ms) the exact update follows the independent reference (scipy,
+    stiff) for every L_i: force and current at every step within 2e-4 of their peaks,
+    E_elec within its trapezoidal booking error (1e-3). An explicit update would need
+    steps below the time constant."""
+    p = dict(motorcycle, load_mode=1, L_i=L_i)
+    h, T_seg, R = 1e-3, 5e-3, 5.0
+    t = np.arange(51) * T_seg
+    knots = 0.02 + 0.01 * np.sin(2 * np.pi * 4.0 * t)
+    ref = Reference(load_mode=1, L_i=L_i).run(knots, T_seg, h, R_load=R)
     a = Absorber(p)
-    w = 2 * np.pi * freq
-    h = 1e-3
-    n = int(round(T / h))
-    a.start(0.02, amp * w, R, 0.0)
-    x = 0.02
-    for k in range(n):
-        # velocity at the step midpoint: the FOH then matches the exact velocity to O(h^2)
-        v = amp * w * math.cos(w * (k + 0.5) * h)
-        a.step(x, v, R, 0.0, h)
-        x += v * h
-    assert math.isfinite(a.E["elec"])
-    assert a.E["elec"] == pytest.approx(ref, rel=2e-3)
+    slopes = np.diff(knots) / T_seg
+    a.start(knots[0], slopes[0], R, 0.0)
+    F, i = [], []
+    for k in range(250):
+        j = k // 5
+        a.step(knots[j] + slopes[j] * (k - 5 * j) * h, slopes[j], R, 0.0, h)
+        F.append(a.F_mean)
+        i.append(a.i)
+    assert np.abs(np.array(F) - ref["F_mean"]).max() < 2e-4 * np.abs(ref["F_mean"]).max()
+    assert np.abs(np.array(i) - ref["i_gen"]).max() < 2e-4 * np.abs(ref["i_gen"]).max()
+    assert a.E["elec"] == pytest.approx(ref["E_elec"][-1], rel=1e-3)
 
 
 def test_friction_does_not_chatter_at_rest(motorcycle):
@@ -249,13 +272,15 @@ def test_friction_does_not_chatter_at_rest(motorcycle):
         u_hist.append(a.u)
     tail = np.array(u_hist[1000:])
     assert np.max(np.abs(tail)) < 1e-6
-    F_c = p["T_cu"] * drivetrain.torque_gain(p, drivetrain.stage_factors(p, True, 1))
-    assert abs(a.F_end) <= F_c * 1.01  # the belt holds at most the friction at standstill
+    assert abs(a.F_end) <= F_COULOMB * 1.01  # the belt holds at most the friction at standstill
 
 
 def test_quasi_static_force_is_friction_plateau(motorcycle):
-    """At 1.2 mm/s (the paper's 10 mm, 0.03 Hz triangle) the generator force is tiny
-    and the force sits at the Coulomb level T_cu*G/eta without oscillation."""
+    """At 1.2 mm/s (the paper's 10 mm, 0.03 Hz triangle, 10 ohm) the rotor turns at
+    675 * 0.0012 = 0.81 rad/s, above omega_eps, and the force settles at the Coulomb
+    level plus a small electrical part, by hand:
+        T_cu G/(eta_pp eta_ec eta_mul) + G^2 K_i K_gen v/((R_i + R) eta)
+        = 0.0327 * 675/0.80997 + 675^2 * 0.098^2 * 0.0012/(10.108 * 0.80997) = 27.89 N."""
     p = dict(motorcycle, load_mode=1)
     a = Absorber(p)
     h = 1e-2
@@ -266,21 +291,43 @@ def test_quasi_static_force_is_friction_plateau(motorcycle):
         a.step(0.02 + v * k * h, v, 10.0, 0.0, h)
         f.append(a.F_end)
     f = np.array(f[100:])
-    G = drivetrain.gear_ratio(p["r_pp"], p["k_ec"], p["k_mul"])
-    F_c = p["T_cu"] * drivetrain.torque_gain(p, drivetrain.stage_factors(p, True, 1))
-    F_gen = generator.c_eq(p, 10.0) * v
-    assert np.mean(f) == pytest.approx(F_c + F_gen, rel=0.02)
-    assert np.std(f) < 1e-3 * np.mean(f)
-    assert G > 0
+    hand = 0.0327 * 675.0 / 0.80997 + 675.0 ** 2 * 0.098 ** 2 * v / (10.108 * 0.80997)
+    assert hand == pytest.approx(27.89, abs=0.005)
+    assert np.all(np.abs(f - hand) < 1e-9 * hand)       # settled: the belt rings down in 23 ms
 
 
-def test_end_stop_force_and_hits(motorcycle):
-    """Beyond the stroke the stop pushes back with k_stop * penetration (+ damping)."""
-    p = dict(motorcycle)
-    a = Absorber(p)
-    a.start(p["stroke"] + 0.002, 0.0, 5.0, 0.0)
-    a.step(p["stroke"] + 0.002, 0.0, 5.0, 0.0, 1e-3)
-    assert a.F_stop == pytest.approx(p["k_stop"] * 0.002, rel=1e-12)
-    a.start(-0.001, 0.0, 5.0, 0.0)
-    a.step(-0.001, 0.0, 5.0, 0.0, 1e-3)
-    assert a.F_stop == pytest.approx(-p["k_stop"] * 0.001, rel=1e-12)
+def test_end_stop_force_and_hits(spehsa_fmu):
+    """Through the FMU: the stroke runs 3 mm into the compression stop at 50 mm/s and
+    back, then 3 mm into the extension stop and back (chord velocities). At the end of
+    each step in contact the stop pushes with max(0, k_stop p + c_stop p'), p the
+    penetration: k p + c V going in; coming out at 50 mm/s it lets go while
+    p < c_stop V/k_stop = 0.2 mm (the rubber recovers slower than it is released).
+    Outside, F_stop = 0. stop_hits counts the two excursions."""
+    from harness.drive import drive
+    k, c, s, V = 5e5, 2000.0, 0.040, 0.05
+    legs = [(0.036, +1), (0.043, -1), (0.020, -1), (-0.003, +1), (0.020, 0)]
+
+    def motion(t):
+        x = np.empty_like(t)
+        for n, tn in enumerate(t):
+            pos, tt = 0.036, tn
+            for (a, _), (b, _) in zip(legs, legs[1:]):
+                dur = abs(b - a) / V
+                if tt <= dur:
+                    pos = a + np.sign(b - a) * V * tt
+                    break
+                tt -= dur
+                pos = b
+            x[n] = pos
+        return x
+    r = drive(motion, 1.2, 1e-3, outputs=("F_stop", "stop_hits"), fmu=spehsa_fmu, name="stops")
+    x, v = r["x"], r["v"]
+    pen_c, pen_e = x - s, -x
+    hand = np.where(pen_c > 0, np.maximum(0.0, k * pen_c + c * v), 0.0) \
+        - np.where(pen_e > 0, np.maximum(0.0, k * pen_e - c * v), 0.0)
+    assert np.allclose(r["F_stop"], hand, rtol=1e-9, atol=1e-9), np.abs(r["F_stop"] - hand).max()
+    assert r["F_stop"].max() == pytest.approx(k * 0.003 + c * V, rel=1e-6)     # 1600 N at 3 mm going in
+    assert r["F_stop"].min() == pytest.approx(-(k * 0.003 + c * V), rel=1e-6)
+    released = (pen_c > 0) & (pen_c < c * V / k) & (v < 0)
+    assert released.any() and np.all(r["F_stop"][released] == 0.0)
+    assert r["stop_hits"][-1] == 2 and r["stop_hits"].min() == 0
