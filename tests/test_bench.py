@@ -1,8 +1,8 @@
 """Bench pipeline (issue 5): records, identification, calibration, bench limits.
 
-Everything runs the SpEhsa FMU (fmus/SpEhsa.fmu) through harness.bench; the reference
-values are the FMU's own parameter table and the paper's equations (fmu_src), never a
-re-implementation.
+Everything runs the SpEhsa FMU (fmus/SpEhsa.fmu) through harness.bench; the expected
+values are the paper's equations written out (by hand, or eq. (5) in
+tests/reference_spehsa.py), not the model's own functions.
 """
 
 import argparse
@@ -11,11 +11,11 @@ import math
 import numpy as np
 import pytest
 
-from fmu_src.sp_ehsa import drivetrain, generator
 from harness import bench, calibration
 from harness.bench_record import BenchRecord, read_record, write_record
 from harness.errors import UserError
 from harness.scenarios import fig9, fig10, fig11, fig12, fig13
+from reference_spehsa import eq5_damping
 
 DATA = fig10.DATA
 
@@ -173,12 +173,18 @@ def test_backlash_reduces_voltage_at_small_amplitude():
 
 
 def test_open_circuit_is_friction_and_inertia_only():
+    """Open terminals: no electrical damping, and while the stroke drives the train
+    (|v| > 0.6 v_peak, friction far above the inertia force) the force is, by hand for
+    the prototype set (J_gen 3.35e-6, J_mul 1e-6, the rest the motorcycle table's):
+        F_c = T_cu G/eta = 0.0327 * 675/0.80997 = 27.25 N
+        M = [13.5^2 (3.35e-6 + 1e-6)/0.80997 + 3e-6/(0.98 * 0.95) + (8e-6 + 6e-6)/0.98] / 0.02^2
+          = 2.4907 kg (eq. (4) plus the idler, forward)."""
     p = bench.bench_params(backlash=0.0)
     r = bench.run_test("sine", 0.010, 2.0, bench.OPEN_CIRCUIT, p, cycles=2)
     m = r.metrics()
-    fwd = drivetrain.stage_factors(p, True, 1)
-    F_fric = p["T_cu"] * drivetrain.torque_gain(p, fwd)
-    M = drivetrain.reflected_mass(p, fwd)
+    F_fric = 0.0327 * 675.0 / 0.80997
+    M = (13.5 ** 2 * (3.35e-6 + 1e-6) / 0.80997 + 3e-6 / (0.98 * 0.95) + (8e-6 + 6e-6) / 0.98) / 0.02 ** 2
+    assert (F_fric, M) == (pytest.approx(27.25, abs=0.005), pytest.approx(2.4907, abs=5e-5))
     assert abs(m["c_fit"]) < 0.5                              # no electrical damping
     assert m["F_fric_fit"] == pytest.approx(F_fric, rel=0.01)
     assert m["m_fit"] == pytest.approx(M, rel=0.05)
@@ -194,7 +200,7 @@ def test_short_circuit_damping_is_eq5_with_zero_load():
     p = bench.bench_params(backlash=0.0)
     r = bench.run_test("sine", 0.010, 0.5, bench.SHORT_CIRCUIT, p, cycles=1)
     m = r.metrics()
-    c0 = generator.c_eq(p, 0.0)
+    c0 = eq5_damping(p, 0.0)
     assert m["c_fit"] == pytest.approx(c0, rel=0.01)
     assert m["u_peak"] < 1e-3                                 # no voltage across a short
 
@@ -282,11 +288,10 @@ def test_triangle_gives_no_regression_damping():
     """On a triangle |v| is constant away from the corners: c v and the Coulomb force
     F_c sign(v) are collinear, so no c_fit is reported. The energy damping still is, and
     it exceeds eq. (5), the electrical part alone, because friction adds to it."""
-    from fmu_src.sp_ehsa import generator
     r = bench.run_test("triangle", 0.01, 1.0, 10.0, cycles=1)
     m = r.metrics()
     assert m["c_fit"] is None and m["F_fric_fit"] is None and m["m_fit"] is None
-    assert m["c_energy"] > generator.c_eq(r.params, 10.0) > 0.0
+    assert m["c_energy"] > eq5_damping(r.params, 10.0) > 0.0
 
 
 def test_fig11_nrmsd_beside_the_paper_and_backlash_explains_the_residual(tmp_path):
