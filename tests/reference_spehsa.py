@@ -70,7 +70,7 @@ I_BLOCK = 1e-13
 #: the signs of u and F_b switch once they are past zero by this much [m/s, N] (a rotor at
 #: rest inside the backlash would otherwise flip them on round-off)
 U_HYST, F_HYST = 1e-12, 1e-9
-#: more regime switches than this within one integration call is an error (chatter)
+#: this many regime switches within 1 us is an error (chatter)
 MAX_SWITCHES = 200
 
 #: the absorber's block of the state vector: d, u, i, then the integrals
@@ -104,7 +104,7 @@ class _Stalled(Exception):
 _SOLVERS = {"LSODA": LSODA, "Radau": Radau}
 
 
-def _march(rhs, jac, events, t0, y0, t1, outs, record, method=METHOD):
+def _march(rhs, jac, events, t0, y0, t1, outs, record, method=METHOD, rtol=RTOL, atol=ATOL):
     """Integrate one regime from t0 towards t1 until its first event.
 
     ``events``: [(g, direction, what)]: an event fires where g crosses zero in its
@@ -122,7 +122,7 @@ def _march(rhs, jac, events, t0, y0, t1, outs, record, method=METHOD):
         return rhs(t, yy)
     pending = list(outs)
     try:
-        solver = _SOLVERS[method](counted, t0, y0, t1, rtol=RTOL, atol=ATOL, jac=jac)
+        solver = _SOLVERS[method](counted, t0, y0, t1, rtol=rtol, atol=atol, jac=jac)
         g_old = [g(t0, y0) for g, _d, _w in events]
         while solver.status == "running":
             msg = solver.step()
@@ -160,7 +160,7 @@ def _march(rhs, jac, events, t0, y0, t1, outs, record, method=METHOD):
         outs[:] = pending
         return solver.y.copy(), solver.t, None
     except _Stalled:
-        return _march(rhs, jac, events, t0, y0, t1, outs, record, "Radau")
+        return _march(rhs, jac, events, t0, y0, t1, outs, record, "Radau", rtol, atol)
 
 
 def _sign(*values):
@@ -387,21 +387,25 @@ class Reference:
         return z
 
     # ------------------------------------------------------------ integration
-    def integrate(self, y, z, t0, t1, make_block, vel_of, t_out=(), record=None):
+    def integrate(self, y, z, t0, t1, make_block, vel_of, t_out=(), record=None, rtol=RTOL, atol=ATOL):
         """Integrate [t0, t1] through every regime switch. ``make_block(z)`` returns
         (Block, rhs, jac) of a regime, ``vel_of(t, y)`` the clamp speed; ``record(t, y, z)``
         is called at each time of ``t_out`` (ascending, within (t0, t1])."""
         t = t0
         y = np.array(y, float)
         outs = list(t_out)
-        for switches in range(MAX_SWITCHES):
+        recent = []
+        while True:
             blk, rhs, jac = make_block(z)
             ev = blk.events()
-            y, t, hit = _march(rhs, jac, ev, t, y, t1, outs, lambda tt, yy, z=z: record(tt, yy, z))
+            y, t, hit = _march(rhs, jac, ev, t, y, t1, outs, lambda tt, yy, z=z: record(tt, yy, z),
+                               rtol=rtol, atol=atol)
             if hit is None:
                 return y, z
             z = self.switch(z, ev[hit][2], y, blk.off, vel_of(t, y))
-        raise RuntimeError(f"more than {MAX_SWITCHES} regime switches before t = {t}")
+            recent = (recent + [t])[-MAX_SWITCHES:]
+            if len(recent) == MAX_SWITCHES and recent[-1] - recent[0] < 1e-6:
+                raise RuntimeError(f"{MAX_SWITCHES} regime switches within 1 us before t = {t}: chatter")
 
     # ------------------------------------------------------------ end stops
     def stops(self, x0, v, h):

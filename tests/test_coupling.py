@@ -1,20 +1,19 @@
 """SpEhsa coupled to a quarter car in plain fixed-step hosts (Jacobi and Gauss-Seidel),
-against a monolithic solve_ivp of the same physics.
+against a monolithic model of car and absorber: the independent reference of
+tests/reference_spehsa.py (the README's equations, not the model's code) with the car's
+equations in one state vector, solved by scipy with every regime switch located.
 
 Quarter car: sprung 100 kg, unsprung 15 kg, tyre 170 kN/m, spring 25 kN/m, the absorber
 between the masses at a static stroke of 13 mm; ISO 8608 class B road at 40 km/h. All
-states are deviations from static equilibrium.
+states are deviations from static equilibrium. Mean electrical power over 6 s (and over
+the first 1.5 s for the fine step).
 """
-
-import math
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
-from fmu_src.sp_ehsa.absorber import Absorber
-from fmu_src.sp_ehsa.params import parameter_set
 from harness.fmi_host import Slave
+from reference_spehsa import D, EEL, N_BLOCK, U, Reference
 
 M_S, M_U, K_T, K_S = 100.0, 15.0, 170e3, 25e3
 X_STATIC = 0.013
@@ -68,8 +67,11 @@ def stroke(y):
     return X_STATIC + y[2] - y[0], y[3] - y[1]
 
 
-def cosim(fmu, h, scheme, t_end=T_END):
-    """Mean electrical power [W] of a fixed-step co-simulation."""
+def cosim(fmu, h, scheme, t_end=T_END, hold="reconstructed"):
+    """Mean electrical power [W] of a fixed-step co-simulation. The host sends the
+    car's stroke and its instantaneous velocity at t_k; ``hold="plain"`` sends instead
+    the end of its previous first-order hold as x (no gap, so the FMU's clamp moves at
+    v_k: the plain hold, lagging h/2)."""
     output_mode = 2 if scheme == "jacobi" else 1
     y = [0.0, 0.0, 0.0, 0.0]
     s = Slave(fmu, f"qc_{scheme}_{h:g}", params={"output_mode": output_mode},
@@ -77,10 +79,15 @@ def cosim(fmu, h, scheme, t_end=T_END):
     try:
         inp, out = s.port(["x", "v"]), s.port(["F", "E_elec"])
         F = 0.0
+        x_end = X_STATIC
         n = int(round(t_end / h))
         for k in range(n):
             t = k * h
-            inp.set(stroke(y))
+            x, v = stroke(y)
+            if hold == "plain":
+                x = x_end
+            x_end = x + v * h
+            inp.set((x, v))
             s.step(h)
             F_new, e = out.get()
             if scheme == "jacobi":
@@ -93,50 +100,53 @@ def cosim(fmu, h, scheme, t_end=T_END):
         s.free()
 
 
-def monolithic(t_end=T_END):
-    """solve_ivp (Radau, exact Jacobian) of car + absorber with the FMU's own
-    right-hand side and regime logic."""
-    a = Absorber(parameter_set("motorcycle"))
-    a.start(X_STATIC, 0.0, 5.0, 0.0)
+T_FINE = 1.5
+
+
+def monolithic(t_end=T_END, marks=(T_FINE,)):
+    """Car and the reference absorber as one system (LSODA, rtol 1e-8, exact Jacobian),
+    the clamp speed v = vu - vs a state. Mean electrical power [W] over [0, t] for
+    each t in ``marks`` and t_end."""
+    ref = Reference()
     car = np.array([[0, 1, 0, 0], [-K_S / M_S, 0, K_S / M_S, 0],
                     [0, 0, 0, 1], [K_S / M_U, 0, -(K_S + K_T) / M_U, 0]], float)
+    o = 4
 
-    def parts(s):
-        y, ab = s[:4], s[4:7]
-        x, v = stroke(y)
-        key = a.regime(ab[0], ab[1], ab[2], v, 0.0)
-        A, Bw = a.system(key, 5.0)
-        return y, ab, v, np.array(A), np.array(Bw)
+    def vel(t, y):
+        return y[3] - y[1]
 
-    def f(t, s):
-        y, ab, v, A, Bw = parts(s)
-        F = a.belt_force(ab[0], ab[1], v)
-        dab = A @ ab + Bw[:, 0] * v + Bw[:, 1] + Bw[:, 2] * a._Voff
-        return np.r_[car_rhs(t, y, F), dab, a.elec_power(ab, v, 5.0, 0.0)]
+    def make_block(z):
+        blk = ref.block(z, vel, {3: 1.0, 1: -1.0}, o, 5.0, 0.0)
 
-    def jac(t, s):
-        y, ab, v, A, Bw = parts(s)
-        J = np.zeros((8, 8))
-        J[:4, :4] = car
-        # belt force k d + c (v - u) with v = vu - vs acts on both masses
-        k, c = a.p["k_c"], a.p["c_c"]
-        dF = np.zeros(8)
-        dF[4], dF[5], dF[1], dF[3] = k, -c, -c, c
-        J[1] += dF / M_S
-        J[3] -= dF / M_U
-        J[4:7, 4:7] = A
-        for r in range(3):  # v enters the absorber through Bw[:, 0]
-            J[4 + r, 3] += Bw[r, 0]
-            J[4 + r, 1] -= Bw[r, 0]
-        return J
+        def rhs(t, y):
+            return car_rhs(t, y[:4], blk.belt_force(t, y)) + blk.deriv(t, y)
 
-    s0 = [0.0] * 4 + [a.d, a.u, a.i, 0.0]
-    sol = solve_ivp(f, (0.0, t_end), s0, method="Radau", jac=jac, rtol=1e-7, atol=1e-10,
-                    max_step=2e-3)
-    assert sol.success, sol.message
-    x = X_STATIC + sol.y[2] - sol.y[0]
-    assert x.min() > 0.0 and x.max() < a.p["stroke"]  # the stops never act: same physics
-    return sol.y[7, -1] / t_end
+        def jac(t, y):
+            J = np.zeros((o + N_BLOCK, o + N_BLOCK))
+            J[:4, :4] = car
+            blk.jac_into(J, t, y)
+            # the belt force k (d - delta) + c (v - u), v = vu - vs, acts on both masses
+            dF = np.zeros(o + N_BLOCK)
+            dF[o + D], dF[o + U], dF[3], dF[1] = blk.k, -blk.c, blk.c, -blk.c
+            J[1] += dF / M_S
+            J[3] -= dF / M_U
+            return J
+        return blk, rhs, jac
+
+    ab, z = ref.start_block(0.0, 5.0, 0.0)
+    strokes, power = [], {}
+
+    def record(t, y, zz):
+        strokes.append(X_STATIC + y[2] - y[0])
+        if t in marks:
+            power[t] = y[o + EEL] / t
+    times = sorted(set(np.arange(1, int(round(t_end / 0.005)) + 1) * 0.005) | set(marks))
+    y, z = ref.integrate(np.r_[np.zeros(4), ab], z, 0.0, t_end, make_block, vel, t_out=times, record=record,
+                         rtol=1e-8, atol=1e-12)
+    power[t_end] = y[o + EEL] / t_end
+    strokes = np.array(strokes)
+    assert strokes.min() > 0.0 and strokes.max() < ref.p["stroke"]   # the stops never act
+    return power
 
 
 @pytest.fixture(scope="module")
@@ -145,22 +155,37 @@ def reference():
 
 
 @pytest.fixture(scope="module")
-def fine(spehsa_fmu):
-    return cosim(spehsa_fmu, 1e-4, "gauss-seidel")
+def gs_1ms(spehsa_fmu):
+    return cosim(spehsa_fmu, 1e-3, "gauss-seidel")
 
 
-def test_jacobi_1ms_matches_monolithic_and_fine_step(spehsa_fmu, reference, fine):
+def test_jacobi_1ms_matches_the_monolithic_reference(spehsa_fmu, reference):
+    """Jacobi at 1 ms, F extrapolated one step (output_mode 2): measured -0.78 %."""
     p = cosim(spehsa_fmu, 1e-3, "jacobi")
-    assert reference > 1.0  # a few watts on class B at 40 km/h
-    assert p == pytest.approx(reference, rel=0.02)
-    assert p == pytest.approx(fine, rel=0.02)
+    assert reference[T_END] > 1.0  # a few watts on class B at 40 km/h
+    assert abs(p / reference[T_END] - 1.0) < 0.012
 
 
-def test_gauss_seidel_2ms_matches_monolithic_and_fine_step(spehsa_fmu, reference, fine):
-    p = cosim(spehsa_fmu, 2e-3, "gauss-seidel")
-    assert p == pytest.approx(reference, rel=0.02)
-    assert p == pytest.approx(fine, rel=0.02)
+def test_gauss_seidel_converges_at_first_order(spehsa_fmu, reference, gs_1ms):
+    """Gauss-Seidel at 2 and 1 ms (F the step mean): measured +0.45 % and +0.19 %, the
+    error halving with the step (the car sees each step's mean force one step late)."""
+    p2 = cosim(spehsa_fmu, 2e-3, "gauss-seidel")
+    e2, e1 = p2 / reference[T_END] - 1.0, gs_1ms / reference[T_END] - 1.0
+    assert abs(e2) < 0.008 and abs(e1) < 0.004
+    assert 1.5 < e2 / e1 < 3.5
 
 
-def test_fine_step_converges_to_monolithic(reference, fine):
-    assert fine == pytest.approx(reference, rel=0.005)
+def test_plain_hold_loses_2_3_percent_and_the_reconstruction_does_not(spehsa_fmu, reference, gs_1ms):
+    """README: a host sending instantaneous velocities gets the step-mean clamp speed to
+    second order, where the plain hold lags h/2: -2.3 % harvested power at 1 ms on a
+    class B road. The same Gauss-Seidel host at 1 ms, once with the FMU's reconstruction,
+    once sending the end of its own previous hold as x (so the clamp moves at v_k)."""
+    plain = cosim(spehsa_fmu, 1e-3, "gauss-seidel", hold="plain")
+    assert plain / reference[T_END] - 1.0 == pytest.approx(-0.023, abs=0.003)
+    assert abs(gs_1ms / reference[T_END] - 1.0) < 0.1 * abs(plain / reference[T_END] - 1.0)
+
+
+def test_fine_step_converges_to_the_monolithic_reference(spehsa_fmu, reference):
+    """Gauss-Seidel at 0.1 ms over the first 1.5 s: within 1e-4 (measured 1.9e-5)."""
+    fine = cosim(spehsa_fmu, 1e-4, "gauss-seidel", t_end=T_FINE)
+    assert fine == pytest.approx(reference[T_FINE], rel=1e-4)
