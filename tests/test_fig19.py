@@ -8,13 +8,23 @@ import numpy as np
 import pytest
 
 from fmu_src.battery import ocv
-from fmu_src.battery.params import DEFAULTS as BAT
-from fmu_src.sp_ehsa import generator
 from harness.pair import run_pair
 from harness.scenarios import fig19
 
 H, H_REF = 1e-3, 1e-4
 T_CUT = 4.5
+
+# by hand, motorcycle table (README) and the battery's charge path (docs/battery.md):
+# G = 675 rad/m, eta = 0.98 * 0.95 * 0.87 = 0.80997, B = G/eta
+B_HAND = 675.0 / 0.80997
+F_FRICTION = 0.0327 * B_HAND                                       # T_cu B = 27.25 N
+SLOPE_HAND = B_HAND * 0.098 * 0.098 * 675.0 / (0.108 + 0.010 + 0.020)  # B K_i K_gen G/(R_i + R_s + R_0)
+M_HAND = (13.5 ** 2 * (2e-5 + 1.5e-6) / 0.80997 + 3e-6 / (0.98 * 0.95) + 14e-6 / 0.98) / 0.02 ** 2   # 12.14 kg
+
+
+def v_th_hand(v_bus):
+    """(v_bus + 2 V_f) r_pp/(K_gen k_ec k_mul) [m/s], V_f = 0.7 V."""
+    return (v_bus + 2 * 0.7) * 0.020 / (0.098 * 1.0 * 13.5)
 
 
 @pytest.fixture(scope="module")
@@ -37,14 +47,16 @@ def test_points_1_to_3_span_low_middle_high_voltage(states):
 
 
 def test_dead_band_velocity_is_the_bridge_threshold(states):
-    """v_th = (v_bus + 2 V_f) r_pp/(K_gen k_ec k_mul): the knee of the F-v curve (friction
-    level accounted for) within 5 %, the start of conduction within 2 %."""
-    p = fig19.spehsa_params()
+    """v_th = (v_bus + 2 V_f) r_pp/(K_gen k_ec k_mul) by hand from the bus voltage before
+    each pulse (docs/battery.md: the knee of F-v within 0.4 %, the start of conduction
+    within 0.3 %). Measured: the stroke-side knee -0.37 %, the rotor-side knee +0.007 %,
+    the onsets -0.28 % .. +0.10 %."""
     for label, (_r, a) in states.items():
-        assert a["v_th"] == pytest.approx(generator.dead_band_velocity(p, a["v_bus_rest"]), rel=1e-9)
-        assert a["knee_stroke"] == pytest.approx(a["v_th"], rel=0.05), label
-        assert a["v_onset"] == pytest.approx(a["v_th"], rel=0.02), label
-        assert a["knee_rotor"] == pytest.approx(a["v_th"], rel=0.02), label
+        v_th = v_th_hand(a["v_bus_rest"])
+        assert a["knee_stroke"] == pytest.approx(v_th, rel=0.004), label
+        assert a["v_onset"] == pytest.approx(v_th, rel=0.003), label
+        assert a["knee_rotor"] == pytest.approx(v_th, rel=5e-4), label
+    assert v_th_hand(12.40) == pytest.approx(0.2087, abs=1e-4)    # point 1, docs: 0.208 m/s
     # and the dead band widens with the battery voltage
     knees = [a["knee_stroke"] for _, a in states.values()]
     assert knees[0] < knees[1] < knees[2]
@@ -52,25 +64,32 @@ def test_dead_band_velocity_is_the_bridge_threshold(states):
 
 def test_active_zone_slope_is_constant_across_states(states):
     """Paper VI: the slope stays constant as the load does not vary. Against the rotor
-    rim speed it is the electrical slope B K_i K_gen G/(R_i + R_s + R_0)."""
-    p = fig19.spehsa_params()
-    theory = fig19.electrical_slope(p, BAT["R_s"] + BAT["R_0"])
+    rim speed it is the electrical slope B K_i K_gen G/(R_i + R_s + R_0), by hand
+    833.36 * 0.098^2 * 675/0.138 = 39.15 kN.s/m; measured +0.12 .. +0.21 %, spread 0.1 %."""
+    assert SLOPE_HAND == pytest.approx(39148.0, abs=1.0)
     slopes = [a["slope_rotor"] for _, a in states.values()]
-    assert max(slopes) / min(slopes) < 1.05
+    assert max(slopes) / min(slopes) < 1.002
     for c in slopes:
-        assert c == pytest.approx(theory, rel=0.03)
+        assert c == pytest.approx(SLOPE_HAND, rel=0.003)
 
 
 def test_mean_force_falls_as_the_battery_voltage_rises(states):
     rows = [(a["v_bus_rest"], a["mean_F"], a["peak_F"]) for _, a in states.values()]
     for (v0, f0, p0), (v1, f1, p1) in zip(rows, rows[1:]):
         assert v1 > v0 and f1 < 0.85 * f0 and p1 < p0
-    # the force in the dead band is friction and inertia only
-    p = fig19.spehsa_params()
-    r, a = states["3 high"]
-    v = np.abs(r["v"])
-    dead = (r["i_dc"] == 0.0) & (v > 0.05) & (v < 0.8 * a["v_th"])
-    assert np.abs(r["F_mean"][dead]).max() < 4.0 * fig19.friction_force(p)
+    # in the dead band the force is friction and inertia only: F sign(v) - M a sign(v)
+    # averages to T_cu B = 27.25 N (measured 28.2 / 27.1 / 27.4 N); the peak is that plus
+    # M |a| = 19 N plus the belt's ring-down after the pulse
+    w = 2 * np.pi * fig19.FREQUENCY
+    for label, (r, a) in states.items():
+        tm = r["t"] - 0.5 * H
+        v = fig19.AMPLITUDE * w * np.cos(w * tm)
+        acc = -fig19.AMPLITUDE * w * w * np.sin(w * tm)
+        dead = (r["i_dc"] == 0.0) & (np.abs(v) > 0.05) & (np.abs(v) < 0.8 * v_th_hand(a["v_bus_rest"])) \
+            & (r["t"] > 1.0)
+        level = np.mean(((r["F_mean"] - M_HAND * acc) * np.sign(v))[dead])
+        assert level == pytest.approx(F_FRICTION, rel=0.05), label
+        assert np.abs(r["F_mean"][dead]).max() < 2.5 * F_FRICTION, label
 
 
 def test_end_stops_are_out_of_the_way():
@@ -86,8 +105,10 @@ def test_cut_off_run_at_1_ms_matches_0_1_ms(cutoff_runs):
     assert t_c is not None and 0.5 < t_c < T_CUT - 2.5, "the run goes through the cut-off"
     diffs = fig19.step_differences(a, ref)
     assert set(diffs) >= {"mean |F|", "E_elec", "E_batt", "E_dump", "cut-off time"}
+    # measured: E_batt 0.36 %, E_dump and E_elec 0.12 %, mean |F| 0.03 %, the cut-off time 0
     for k, d in diffs.items():
-        assert d < 0.02, (k, d)
+        assert d < 0.006, (k, d)
+    assert diffs["cut-off time"] < 2e-3
     # pointwise: the bus, before and after the cut-off, follows the reference
     assert len(a["t"]) == len(ref["t"]) and np.allclose(a["t"], ref["t"])
     assert np.abs(a["v_bus"] - ref["v_bus"]).max() < 0.05
@@ -95,10 +116,13 @@ def test_cut_off_run_at_1_ms_matches_0_1_ms(cutoff_runs):
 
 
 def test_energy_closes_across_both_fmus(cutoff_runs):
-    for key in ("1ms", "ref"):
+    """SpEhsa's E_elec against BatteryCircuit's terms: under Jacobi the books differ by
+    about (h/2) int i dv (each FMU holds the other's value over a step), which shrinks
+    with h (measured 8.7e-4 at 1 ms, 5e-5 at 0.1 ms)."""
+    for key, tol in (("1ms", 1.5e-3), ("ref", 2e-4)):
         r = cutoff_runs[key]
         e, terms, rel = fig19.closure(r)
-        assert abs(rel) < 0.005, (key, rel)
+        assert abs(rel) < tol, (key, rel)
         assert abs(r["E_in"][-1] - e) < 0.005 * e
         assert r["E_batt"][-1] > 0.0 and r["E_dump"][-1] > 0.0 and r["E_loss"][-1] > 0.0
 
@@ -106,7 +130,7 @@ def test_energy_closes_across_both_fmus(cutoff_runs):
 def test_dump_path_holds_the_damping_through_the_cut_off(cutoff_runs):
     r = cutoff_runs["1ms"]
     before, after, ratio = fig19.damping_around_cutoff(r)
-    assert ratio == pytest.approx(1.0, abs=0.05)
+    assert ratio == pytest.approx(1.0, abs=0.02)            # measured 0.987 (docs)
     t_c = fig19.cutoff_time(r)
     late = r["t"] > t_c + 0.5
     assert r["charge_open"][late].min() == 1.0
