@@ -172,7 +172,10 @@ def test_bump_runs_are_physical():
             before = s["t"] <= r["t_front"] - 0.05
             assert np.max(np.abs(s["absorber.E_elec"][before])) < 1e-9, "energy before the bump"
             assert 0.0 < r["E_window"] <= r["E_total"] + 1e-9
-            assert 0.3 < r["E_window"] / r["E_mech_window"] < 0.81, "efficiency below the gear train's"
+            # at most what the train and the generator pass on: eta_pp eta_ec eta_mul R/(R + R_i),
+            # 0.80997 * 6.80/6.908 = 0.797 compressing (0.782 extending); friction, the
+            # belt, inertia and the end stops (the bump bottoms) take more: measured 0.50..0.59
+            assert 0.45 < r["E_window"] / r["E_mech_window"] < 0.80997 * 6.80 / 6.908, "efficiency"
         assert pc["x_max"] > 0.040 and pc["stop_hits"] > 0, "the 75 mm bump bottoms the 56 mm wheel travel"
         assert rw["E_window"] < pc["E_window"], "a smoother bump gives less energy"
     e = [res[("point contact", v)]["E_window"] for v in table2.SPEEDS]
@@ -205,9 +208,11 @@ def test_fig17_obstacle_runs(tmp_path):
     for d in ("EHSA", "oil damper"):
         assert rows[f"peak |a|, {d}"] > rows[f"RMS a, {d}"] > 0.0
         assert rows[f"Wk-weighted RMS a (ISO 2631-1), {d}"] > 0.0
-    # same damping, so the weighted RMS stays within a factor of two; the EHSA's inerter
-    # makes the rear-impact spike sharper
+    # the oil damper has the EHSA's own eq. (5) coefficients: the Wk-weighted response (the
+    # 0.5..80 Hz the body feels) agrees to a few percent, the EHSA's higher by what its
+    # inerter (12.1 kg), friction (27 N) and belt add (measured +7.2 %); the inerter makes
+    # the rear-impact spike sharper (peak 2.3x)
     ratio = rows["Wk-weighted RMS a (ISO 2631-1), EHSA"] / rows["Wk-weighted RMS a (ISO 2631-1), oil damper"]
-    assert 0.5 < ratio < 2.0
+    assert 1.0 < ratio < 1.15
     assert rows["peak |a|, EHSA"] > rows["peak |a|, oil damper"]
     assert (tmp_path / "fig17.png").stat().st_size > 10_000
