@@ -225,7 +225,9 @@ def test_energy_audit_holds_up_to_the_largest_accepted_load(spehsa_fmu, R_load):
     r = drive(sine(0.01, 1.0, 0.02), 3.0, 1e-3, params={"load_mode": 1}, outputs=names,
               inputs={"R_load": R_load}, fmu=spehsa_fmu, name="audit")
     e_mech = r["E_mech"][-1]
-    assert e_mech > 0.1      # friction and inertia absorb work even on open terminals
+    # a floor even on open terminals: the Coulomb friction on the generator shaft alone
+    # dissipates T_cu G x (rotor travel) = 0.0327 * 675 * (3 cycles x 40 mm) = 2.65 J
+    assert e_mech > 0.0327 * 675.0 * 0.12
     audit = e_mech - r["E_elec"][-1] - r["E_loss"][-1] - r["E_stored"][-1]
     assert abs(audit) < 1e-3 * e_mech
 
