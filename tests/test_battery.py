@@ -345,12 +345,20 @@ def test_fmu_matches_the_physics_bit_for_bit():
     assert rows[-1][-1] == 1, "this run goes through the cut-off"
 
 
-def test_fmu_state_round_trip_is_bit_identical():
+@pytest.mark.parametrize("serialize", [False, True], ids=["get/set", "serialized"])
+def test_fmu_state_round_trip_is_bit_identical(serialize):
+    """Saved before a cut-off (and, serialized, through a byte string and back), the
+    state replays the same 250 steps bit for bit through the cut-off."""
     cur = [3.0 + 0.01 * k for k in range(150)] + [12.0 + 5.0 * math.sin(0.1 * k) for k in range(250)]
     s = Slave(FMU, "state", params={"soc0": 0.995, "Q_nom": 0.1, "P_aux_nom": 20.0})
     try:
         _drive(s, cur[:150])
         st = s.fmu.getFMUstate()
+        if serialize:
+            blob = s.fmu.serializeFMUstate(st)
+            s.fmu.freeFMUstate(st)
+            assert len(blob) > 0
+            st = s.fmu.deSerializeFMUstate(blob)
         t_saved = s.t
         first = _drive(s, cur[150:])
         s.fmu.setFMUstate(st)
