@@ -177,3 +177,10 @@ TOL_DEFAULT = {"charging, aux on": 3e-4, "cut-off, latched setpoint": 6e-3, "cut
 def test_default_numerics_match_the_reference(case):
     dev = deviations(run_fmu(case), reference(case))
     assert not _over(dev, TOL_DEFAULT[case]), _over(dev, TOL_DEFAULT[case])
+
+
+def test_the_fmu_defaults_are_the_docs_table():
+    """The reference takes docs/battery.md's table by hand; the FMU starts from it."""
+    from fmpy import read_model_description
+    md = {v.name: v for v in read_model_description(str(FMU)).modelVariables}
+    assert {n: float(md[n].start) for n in DEFAULTS} == DEFAULTS

@@ -246,3 +246,12 @@ def test_default_numerics_converge_at_their_order(default, case):
     assert sig > 3.0, sig
     slow = {q: round(a[q] / b[q], 1) for q in TRAPEZOIDAL if not a[q] > 12.0 * b[q]}
     assert not slow, slow
+
+
+def test_the_fmu_defaults_are_the_readme_table(spehsa_fmu):
+    """The references take the README's parameter table written out by hand; the FMU
+    must start from the same values (a changed default would otherwise pass unseen
+    wherever a test leaves the parameter alone)."""
+    from fmpy import read_model_description
+    md = {v.name: v for v in read_model_description(str(spehsa_fmu)).modelVariables}
+    assert {n: float(md[n].start) for n in DEFAULTS} == DEFAULTS
