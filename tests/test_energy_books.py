@@ -7,7 +7,11 @@ host's sum is then the same sum the FMU forms (E_mech: the impulse times the cla
 speed; E_elec, E_in: the trapezoidal rule over a step taken as one piece). Where it does
 not (the FMU split the step at a regime switch, or the battery's step holds two
 substeps), the host cannot see the FMU's pieces; the books then agree only to the
-trapezoidal rule's error, and those steps are counted and bounded.
+trapezoidal rule's error, and those steps are counted and bounded. E_mech with
+instantaneous velocities is checked in tests/test_spehsa_contract.py inside the stroke
+(the clamp moves at v_c = v_k + (x_k - x_end)/h); in end-stop contact the stops follow
+the plain hold x_k + v_k t today, so E_mech grows by v_c I_belt + v_k I_stop, which the
+host cannot split from F_mean (it can once the stops follow the clamp's path).
 """
 
 import math
