@@ -4,7 +4,7 @@ VENV    := .venv
 VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 
-.PHONY: reproduce quick test bench build clean-venv
+.PHONY: reproduce quick test fuzz bench build clean-venv
 
 $(STAMP): pyproject.toml
 	@test -x $(VPY) || $(PY) -m venv $(VENV)
@@ -20,6 +20,11 @@ quick: $(STAMP)
 
 test: $(STAMP)
 	$(VPY) -m pytest -q
+
+# the property-based fuzz suite with many examples and random seeds (make test runs a
+# bounded, derandomized part of it); SPEHSA_FUZZ_EXAMPLES sets the examples per FMU
+fuzz: $(STAMP)
+	SPEHSA_FUZZ_PROFILE=fuzz $(VPY) -m pytest -q tests/test_fuzz.py
 
 bench: $(STAMP)
 	$(VPY) benchmarks/bench_step.py

@@ -1,0 +1,742 @@
+"""Run one fuzz case against an FMU in a child process, and check what the host may rely on.
+
+A *case* is plain data (JSON with NaN/Infinity), so that any failure can be replayed:
+
+    {"fmu": "SpEhsa", "params": {"L_i": 1e-300}, "start": {"x": 0.02},
+     "ops": [{"op": "set", "values": {"x": 0.021}}, {"op": "step", "h": 0.001}, ...]}
+
+The child (``python tests/fuzz_runner.py --serve``, or ``--replay CASE.json`` by hand)
+loads the FMU through FMPy's ``FMU2Slave``, instantiates it with logging on, sets the
+parameters and start values, initialises, runs the operations, and always ends with
+``fmi2FreeInstance`` (as FMPy and most hosts do, after a failure too). After every call
+it checks:
+
+- **finite when OK**: after a doStep, a state restore or an initialisation that returned
+  OK or Warning, every output (and calculated parameter) can be read with status OK and
+  is finite;
+- **passivity** (SpEhsa, ``efficiency_model`` 1): ``E_elec + E_stored <= E_mech`` within
+  the round-off margin ``ENERGY_RTOL * (|E_mech| + |E_elec| + |E_stored| + |E_loss| +
+  E_level) + ENERGY_ATOL``, E_level the energy in the stores (``_energy_level``). ``E_stored`` is the change of the stored energy since the start, so this
+  says the electrical energy delivered never exceeds the work put in plus the energy
+  stored at the start. (``efficiency_model`` 0 is the paper's eq. (4)-(6), documented to
+  create energy when the rotor back-drives the belt; it is not checked.)
+- **energy balance** (BatteryCircuit): ``E_in = E_batt + E_dump + E_aux + E_stored +
+  E_loss`` within the same margin (the implicit midpoint rule closes it to round-off);
+- **a refused call changes nothing**: a doStep or a state restore that returns Discard
+  or Error leaves every output and the serialized FMU state (the full state blob) bit for
+  bit as they were;
+- **a fixed parameter stays fixed**: writing one after initialisation (FMI 2.0 allows it
+  only before) changes no output and not the state blob, whatever it returns, and is not
+  taken with OK in silence;
+- **refusals are statuses**: doStep never returns Fatal (it can refuse with Discard or
+  Error; Fatal means an exception escaped into pythonfmu), and a communication point
+  further than ``COMM_TOL`` from the FMU's time is not accepted;
+- **no silent refusal**: a call returning Discard, Error or Fatal has logged a message
+  at Warning or above;
+- **restores restore**: setFMUstate of a state taken earlier (or of the current one,
+  serialized and deserialized) gives back the outputs it was taken with; reset plus the
+  same initialisation gives the first initialisation's outputs.
+
+The parent side (``Pool``) keeps one child alive across cases for speed, starts a fresh
+one after a crash, and turns a crash (the child dies) or a hang (no answer within the
+timeout) into a failure carrying the case. A child that saw fmi2Fatal is ended after the
+case (pythonfmu 0.7.0 may have released objects twice) and a crash on its way out counts
+for that case. The child runs with glibc's malloc checking
+(``libc_malloc_debug``, ``glibc.malloc.check=3``) when available, so heap corruption
+aborts at the call that does it instead of some cases later.
+"""
+
+import gc
+import json
+import math
+import os
+import select
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+FMUS = ROOT / "fmus"
+FMU_NAMES = ("SpEhsa", "BatteryCircuit", "RoadProfile", "Motorcycle4Dof")
+
+#: relative round-off margin of the energy checks: each substep adds a round-off of about
+#: eps = 2.2e-16 of the energy held in the stores and of the books themselves, so 1e-9 of
+#: them covers some 4e6 substeps of round-off adding up in one direction, and is far below
+#: any physical error worth finding (issue-class defects were 1e-3 to 3.5x)
+ENERGY_RTOL = 1e-9
+#: absolute margin [J] for books that are all near zero
+ENERGY_ATOL = 1e-12
+
+#: a communication point further than this [s] from the FMU's time (the start time plus
+#: the accepted steps) must be refused: the shifts drawn are 1e-3 s and more, or NaN
+COMM_TOL = 1e-6
+
+OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
+STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+
+
+# ====================================================================== child side
+_LOG = {}        # instance name -> [(status, message)]
+_CALLBACKS = []  # the one callback structure of this process, alive to its end
+
+
+def _callbacks():
+    """FMPy's logger proxy keeps one logger per process: messages are filed by instance name."""
+    if not _CALLBACKS:
+        import ctypes
+        from fmpy.fmi1 import calloc, free
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+        from fmpy.logging import addLoggerProxy
+
+        def logger(env, inst, status, category, message):
+            name = inst.decode(errors="replace") if isinstance(inst, bytes) else str(inst)
+            _LOG.setdefault(name, []).append((status, message.decode(errors="replace") if message else ""))
+
+        cb = fmi2CallbackFunctions()
+        fn = fmi2CallbackLoggerTYPE(logger)
+        cb.logger = fn
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(ctypes.byref(cb))
+        _CALLBACKS.append((cb, fn))
+    return _CALLBACKS[0][0]
+
+
+class _Instance:
+    """One FMU instance driven through FMPy's raw FMI 2.0 functions (status codes, no
+    exceptions), with its log."""
+
+    _cache = {}
+
+    def __init__(self, name, instance_name="fuzz"):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        if name not in _Instance._cache:
+            d = extract(str(FMUS / f"{name}.fmu"), unzipdir=tempfile.mkdtemp(prefix=f"fuzz_{name}_"))
+            _Instance._cache[name] = (d, read_model_description(d))
+        self.dir, self.md = _Instance._cache[name]
+        self.name = name
+        self.instance_name = instance_name
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.log = []
+        self.fatal = None  # the FMI function that returned fmi2Fatal, if one did
+        self.getter_failed = None  # the first output getter that failed
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             instanceName=instance_name)
+        self.fmu.fmiCallLogger = None
+        self.fn = self.fmu._functions
+        self.readable = [v for v in self.md.modelVariables
+                         if v.causality in ("output", "calculatedParameter")]
+
+    def instantiate(self):
+        self.log = _LOG[self.instance_name] = []
+        self.fmu.instantiate(loggingOn=True, callbacks=_callbacks())
+
+    # ------------------------------------------------------------------ raw calls
+    def call(self, fname, *args):
+        """Status of one FMI call; after a Fatal one the instance takes only freeInstance."""
+        if self.fatal:
+            return FATAL
+        s = int(self.fn[fname](*args))
+        if s >= FATAL:
+            self.fatal = fname
+        return s
+
+    def set(self, name, value):
+        from fmpy.fmi2 import fmi2Integer, fmi2Real, fmi2ValueReference
+        v = self.vars[name]
+        vr = (fmi2ValueReference * 1)(v.valueReference)
+        if v.type == "Integer":
+            iv = int(value) if isinstance(value, (int, float)) and math.isfinite(value) else 0
+            iv = max(-2**31, min(2**31 - 1, iv))
+            return self.call("fmi2SetInteger", self.fmu.component, vr, 1, (fmi2Integer * 1)(iv))
+        return self.call("fmi2SetReal", self.fmu.component, vr, 1, (fmi2Real * 1)(float(value)))
+
+    def read_all(self):
+        """(status, {name: value}) of every output and calculated parameter; the worst status."""
+        from fmpy.fmi2 import fmi2Integer, fmi2Real, fmi2ValueReference
+        worst, out = OK, {}
+        for v in self.readable:
+            vr = (fmi2ValueReference * 1)(v.valueReference)
+            if v.type == "Integer":
+                buf = (fmi2Integer * 1)()
+                s = self.call("fmi2GetInteger", self.fmu.component, vr, 1, buf)
+            else:
+                buf = (fmi2Real * 1)()
+                s = self.call("fmi2GetReal", self.fmu.component, vr, 1, buf)
+            worst = max(worst, s)
+            out[v.name] = buf[0]
+            if s > WARNING:
+                self.getter_failed = f"{'fmi2GetInteger' if v.type == 'Integer' else 'fmi2GetReal'}({v.name})"
+                return worst, None  # after a failed getter the FMU may be unusable
+        return worst, out
+
+    def get_state(self):
+        from fmpy.fmi2 import fmi2FMUstate
+        import ctypes
+        st = fmi2FMUstate()
+        s = self.call("fmi2GetFMUstate", self.fmu.component, ctypes.byref(st))
+        return s, st
+
+    def serialize(self, st):
+        import ctypes
+        size = ctypes.c_size_t()
+        s = self.call("fmi2SerializedFMUstateSize", self.fmu.component, st, ctypes.byref(size))
+        if s > WARNING:
+            return s, None
+        buf = ctypes.create_string_buffer(size.value)
+        s = self.call("fmi2SerializeFMUstate", self.fmu.component, st, buf, size)
+        return s, (buf.raw if s <= WARNING else None)
+
+    def deserialize(self, blob):
+        from fmpy.fmi2 import fmi2FMUstate
+        import ctypes
+        st = fmi2FMUstate()
+        buf = ctypes.create_string_buffer(blob, size=len(blob))
+        s = self.call("fmi2DeSerializeFMUstate", self.fmu.component, buf, len(blob), ctypes.byref(st))
+        return s, st
+
+    def blob(self):
+        """The serialized current state (None when the FMU will not give it)."""
+        s, st = self.get_state()
+        if s > WARNING:
+            return None
+        s2, b = self.serialize(st)
+        self.free_state(st)
+        return b
+
+    def free_state(self, st):
+        import ctypes
+        return self.call("fmi2FreeFMUstate", self.fmu.component, ctypes.byref(st))
+
+
+_FOREIGN = {}
+
+
+def _foreign_blob(name):
+    """A state blob of another FMU kind (default parameters, initialised)."""
+    other = {"SpEhsa": "BatteryCircuit"}.get(name, "SpEhsa")
+    if other not in _FOREIGN:
+        inst = _Instance(other, "foreign")
+        inst.instantiate()
+        inst.call("fmi2SetupExperiment", inst.fmu.component, 0, 0.0, 0.0, 0, 0.0)
+        inst.call("fmi2EnterInitializationMode", inst.fmu.component)
+        inst.call("fmi2ExitInitializationMode", inst.fmu.component)
+        _FOREIGN[other] = inst.blob() or b""
+        inst.call("fmi2Terminate", inst.fmu.component)
+        inst.fmu.fmi2FreeInstance(inst.fmu.component)
+    return _FOREIGN[other]
+
+
+def _bad_blob(kind, good, name):
+    """A state blob that no FMU should take as valid, made from a good one."""
+    if kind == "truncated":
+        return good[: len(good) // 2]
+    if kind == "empty":
+        return b"\x00"
+    if kind == "garbage":
+        return bytes((7 * k + 13) % 256 for k in range(max(16, len(good))))
+    if kind == "foreign":
+        return _foreign_blob(name)
+    if kind.startswith("json:"):
+        # valid JSON, every number of the physics replaced by the given value
+        value = float(kind.split(":", 1)[1])
+        try:
+            state = json.loads(good.rstrip(b"\x00").decode())
+        except Exception:
+            return good[: len(good) // 2]
+
+        def poison(x):
+            if isinstance(x, bool):
+                return x
+            if isinstance(x, (int, float)):
+                return value
+            if isinstance(x, dict):
+                return {k: poison(v) for k, v in x.items()}
+            if isinstance(x, list):
+                return [poison(v) for v in x]
+            return x
+        if "physics" in state:
+            state["physics"] = poison(state["physics"])
+        else:
+            state = poison(state)
+        return json.dumps(state).encode()
+    raise ValueError(kind)
+
+
+def _blob_diff(a, b):
+    """A short description of how two state blobs differ (for the report)."""
+    if a is None or b is None:
+        return f"blob {'missing' if a is None else 'present'} before, {'missing' if b is None else 'present'} after"
+    try:
+        ja, jb = json.loads(a.rstrip(b"\x00")), json.loads(b.rstrip(b"\x00"))
+    except Exception:
+        return f"blobs differ ({len(a)} vs {len(b)} bytes)"
+    diffs = []
+
+    def walk(x, y, path):
+        if isinstance(x, dict) and isinstance(y, dict):
+            for k in sorted(set(x) | set(y), key=str):
+                walk(x.get(k), y.get(k), f"{path}.{k}" if path else str(k))
+        elif x != y and not (isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y)):
+            diffs.append(f"{path}: {x!r} -> {y!r}")
+    walk(ja, jb, "")
+    return "; ".join(diffs[:6]) + (f" (+{len(diffs) - 6} more)" if len(diffs) > 6 else "")
+
+
+def _same(a, b):
+    """Outputs identical, NaN equal to NaN."""
+    if a.keys() != b.keys():
+        return False
+    for k in a:
+        x, y = a[k], b[k]
+        if x != y and not (isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y)):
+            return False
+    return True
+
+
+def _changed(a, b):
+    return [f"{k}: {a[k]!r} -> {b.get(k)!r}" for k in a if not _same({k: a[k]}, {k: b.get(k)})][:6]
+
+
+def _energy_level(name, params, start, out):
+    """The energy [J] held in the stores the books are differences of: the round-off of the
+    books scales with it, not with the (possibly tiny) books. SpEhsa: the drivetrain's
+    kinetic energy at the start velocity plus the change since; BatteryCircuit: the two
+    capacitors now. Parameters not given take the model description's start values."""
+    def param(n, default):
+        x = params.get(n, default)
+        return abs(float(x)) if isinstance(x, (int, float)) and math.isfinite(x) else 0.0
+    if name == "SpEhsa":
+        v0 = start.get("v", 0.0)
+        v0 = float(v0) if math.isfinite(float(v0)) else 0.0
+        return 0.5 * abs(out.get("m_eq", 0.0)) * v0 * v0 + abs(out["E_stored"])
+    if name == "BatteryCircuit":
+        return (0.5 * param("C_bus", 0.1) * out["v_bus"] ** 2 + 0.5 * param("C_1", 2000.0) * out["v_1"] ** 2)
+    return 0.0
+
+
+def check_energy(name, params, start, out):
+    """The energy property of this FMU on one set of outputs: None or a reason."""
+    level = _energy_level(name, params, start, out)
+    if name == "SpEhsa":
+        if int(params.get("efficiency_model", 1)) != 1:
+            return None
+        em, ee, es, el = out["E_mech"], out["E_elec"], out["E_stored"], out["E_loss"]
+        margin = ENERGY_RTOL * (abs(em) + abs(ee) + abs(es) + abs(el) + level) + ENERGY_ATOL
+        if ee + es > em + margin:
+            return (f"passivity: E_elec + E_stored = {ee + es!r} J > E_mech = {em!r} J"
+                    f" (E_elec {ee!r}, E_stored {es!r}, E_loss {el!r}; margin {margin:.3g} J)")
+    elif name == "BatteryCircuit":
+        books = [out[k] for k in ("E_batt", "E_dump", "E_aux", "E_stored", "E_loss")]
+        total = sum(books)
+        margin = ENERGY_RTOL * (abs(out["E_in"]) + sum(abs(b) for b in books) + level) + ENERGY_ATOL
+        if abs(out["E_in"] - total) > margin:
+            return (f"energy balance: E_in = {out['E_in']!r} J but E_batt + E_dump + E_aux + E_stored + E_loss"
+                    f" = {total!r} J (difference {out['E_in'] - total:.3g} J, margin {margin:.3g} J)")
+    return None
+
+
+def expand(ops):
+    """The operations with each ``sine`` op written out as its set and step ops.
+
+    ``{"op": "sine", "n": n, "h": h, "f": f, "wave": {name: [offset, amplitude]},
+    "rates": {rate_input: signal}, "chord": bool}`` sets each signal to offset + amplitude
+    sin(2 pi f t) and each rate input to the signal's derivative (the chord slope over the
+    step when ``chord``), then steps h, n times.
+    """
+    out = []
+    for op in ops:
+        if op["op"] != "sine":
+            out.append(op)
+            continue
+        h, w, waves = float(op["h"]), 2.0 * math.pi * float(op["f"]), op["wave"]
+        for j in range(int(op["n"])):
+            t0, t1 = j * h, (j + 1) * h
+            values = {k: o + a * math.sin(w * t0) for k, (o, a) in waves.items()}
+            for rate, sig in op.get("rates", {}).items():
+                o, a = waves[sig]
+                values[rate] = (a * (math.sin(w * t1) - math.sin(w * t0)) / h if op.get("chord")
+                                else a * w * math.cos(w * t0))
+            if values:
+                out.append({"op": "set", "values": values, "sine": j})
+            out.append({"op": "step", "h": h, "sine": j})
+    return out
+
+
+def run_case(case):
+    """Run one case in this process; return {"violations": [...], "trace": [...]}."""
+    name = case["fmu"]
+    params = dict(case.get("params", {}))
+    start = dict(case.get("start", {}))
+    inst = _Instance(name)
+    trace, violations = [], []
+
+    def where(k, op):
+        return f"op {k} {json.dumps(op, allow_nan=True)}"
+
+    def logged_since(n):
+        return [m for s, m in inst.log[n:] if s >= WARNING]
+
+    def check_refusal_logged(k, op, status, n_log):
+        if status >= DISCARD and not logged_since(n_log):
+            violations.append(f"{where(k, op)}: returned {STATUS[status]} without a message")
+
+    def check_outputs(k, op, what):
+        s, out = inst.read_all()
+        if s > WARNING:
+            violations.append(f"{where(k, op)}: {what} returned OK but the output getter {inst.getter_failed}"
+                              f" returned {STATUS[s]}")
+            return None
+        bad = [f"{n} = {x!r}" for n, x in out.items() if isinstance(x, float) and not math.isfinite(x)]
+        if bad:
+            violations.append(f"{where(k, op)}: {what} returned OK with non-finite outputs: {', '.join(bad[:6])}")
+            return out
+        reason = check_energy(name, params, start, out)
+        if reason:
+            violations.append(f"{where(k, op)}: {what}: {reason}")
+        return out
+
+    inst.instantiate()
+    comp = inst.fmu.component
+    alive = True          # False after Fatal: only freeInstance is allowed
+    stepping = False      # True while doStep may be called (initialised, no Error)
+    t = float(case.get("t0", 0.0))
+    saved = None          # (fmi2FMUstate, outputs) of the last get_state
+    init_out = None
+
+    def initialise(k, op):
+        nonlocal alive, stepping, init_out
+        n_log = len(inst.log)
+        s = inst.call("fmi2SetupExperiment", comp, 0, 0.0, t, 0, 0.0)
+        s = max(s, inst.call("fmi2EnterInitializationMode", comp))
+        for n, value in {**params, **start}.items():
+            s = max(s, inst.set(n, value))
+        s = max(s, inst.call("fmi2ExitInitializationMode", comp))
+        trace.append((k, "init", STATUS[s]))
+        check_refusal_logged(k, op, s, n_log)
+        if s >= FATAL:
+            alive = False
+        elif s <= WARNING:
+            stepping = True
+            init_out = check_outputs(k, op, "initialisation")
+        return s
+
+    initialise(-1, {"op": "init"})
+    for k, op in enumerate(expand(case.get("ops", []))):
+        kind = op["op"]
+        if not alive or inst.fatal:
+            break
+        if kind == "reset":
+            s = inst.call("fmi2Reset", comp)
+            trace.append((k, "reset", STATUS[s]))
+            if s >= FATAL:
+                alive = False
+                continue
+            if s <= WARNING:
+                stepping = False
+                t = float(case.get("t0", 0.0))
+                saved = None
+                before = init_out
+                if initialise(k, op) <= WARNING and before is not None and init_out is not None:
+                    if not _same(before, init_out):
+                        violations.append(f"{where(k, op)}: after reset and the same initialisation the outputs"
+                                          f" differ from the first: {'; '.join(_changed(before, init_out))}")
+            continue
+        if not stepping:
+            continue  # not initialised or in Error: a host would only reset or free
+        if kind == "terminate":
+            s = inst.call("fmi2Terminate", comp)
+            trace.append((k, "terminate", STATUS[s]))
+            stepping = False
+            alive = s < FATAL
+            continue
+        if kind in ("step", "set_param", "bad_blob"):
+            _, out0 = inst.read_all()
+            blob0 = inst.blob()
+            n_log = len(inst.log)
+            if kind == "step":
+                t_comm = t + float(op.get("shift", 0.0))
+                s = inst.call("fmi2DoStep", comp, t_comm, float(op["h"]), 1)
+                what = f"doStep(t = {t_comm!r}, h = {op['h']!r})"
+            elif kind == "set_param":
+                s = inst.set(op["name"], op["value"])
+                what = f"setting parameter {op['name']} = {op['value']!r} after initialisation"
+            else:
+                bad = _bad_blob(op["kind"], blob0 or b"{}", name)
+                s, st = inst.deserialize(bad)
+                what = f"deSerializeFMUstate({op['kind']} blob)"
+                if s <= WARNING:
+                    s = inst.call("fmi2SetFMUstate", comp, st)
+                    what = f"setFMUstate({op['kind']} blob)"
+                    if s < FATAL:
+                        inst.free_state(st)
+            trace.append((k, kind, STATUS[s]))
+            check_refusal_logged(k, op, s, n_log)
+            if kind == "step" and s >= FATAL:
+                # doStep can refuse with a status (Discard, Error): Fatal is an escaped exception
+                violations.append(f"{where(k, op)}: {what} returned Fatal: "
+                                  + " | ".join(m[:200] for m in logged_since(n_log)))
+            if kind == "step" and s <= WARNING and not abs(t_comm - t) <= COMM_TOL:
+                violations.append(f"{where(k, op)}: {what} was accepted ({STATUS[s]}) at a communication"
+                                  f" point {t_comm - t!r} s away from the FMU's time {t!r} s")
+            if s >= FATAL:
+                alive = False
+                continue
+            if s <= WARNING and kind == "set_param":
+                # FMI 2.0 allows no write of a fixed parameter after initialisation: taken
+                # without a word, or applied (now or at the next state restore), it is a defect
+                if s == OK and not logged_since(n_log):
+                    violations.append(f"{where(k, op)}: {what} returned OK without a message")
+                _, out1 = inst.read_all()
+                blob1 = inst.blob()
+                if out0 is not None and out1 is not None and not _same(out0, out1):
+                    violations.append(f"{where(k, op)}: {what} ({STATUS[s]}) changed outputs: "
+                                      + "; ".join(_changed(out0, out1)))
+                elif blob0 != blob1:
+                    violations.append(f"{where(k, op)}: {what} ({STATUS[s]}) changed the FMU state: "
+                                      + _blob_diff(blob0, blob1))
+                continue
+            if s <= WARNING:
+                if kind == "step":
+                    t = t_comm + float(op["h"])
+                check_outputs(k, op, what)
+                continue
+            # refused: nothing may have changed
+            _, out1 = inst.read_all()
+            blob1 = inst.blob()
+            if out0 is not None and out1 is not None and not _same(out0, out1):
+                violations.append(f"{where(k, op)}: {what} was refused ({STATUS[s]}) but changed outputs: "
+                                  + "; ".join(_changed(out0, out1)))
+            elif blob0 != blob1:
+                violations.append(f"{where(k, op)}: {what} was refused ({STATUS[s]}) but changed the FMU state: "
+                                  + _blob_diff(blob0, blob1))
+            if s == ERROR:
+                stepping = False
+            continue
+        if kind == "set":
+            n_log = len(inst.log)
+            s = OK
+            for n, value in op["values"].items():
+                s = max(s, inst.set(n, value))
+            trace.append((k, "set", STATUS[s]))
+            check_refusal_logged(k, op, s, n_log)
+            if s >= FATAL:
+                alive = False
+            elif s == ERROR:
+                stepping = False
+            continue
+        if kind == "get_state":
+            s, st = inst.get_state()
+            trace.append((k, "get_state", STATUS[s]))
+            if s <= WARNING:
+                _, out = inst.read_all()
+                if saved is not None:
+                    inst.free_state(saved[0])
+                saved = (st, out, t)
+            elif s >= FATAL:
+                alive = False
+            continue
+        if kind in ("set_state", "roundtrip"):
+            if kind == "set_state":
+                if saved is None:
+                    continue
+                st, out_then, t_then = saved
+            else:  # serialize the current state, deserialize it, set it: nothing changes
+                s, st_now = inst.get_state()
+                if s > WARNING:
+                    continue
+                _, out_then = inst.read_all()
+                t_then = t
+                s, b = inst.serialize(st_now)
+                inst.free_state(st_now)
+                if s > WARNING:
+                    continue
+                s, st = inst.deserialize(b)
+                if s > WARNING:
+                    violations.append(f"{where(k, op)}: the FMU refused its own serialized state ({STATUS[s]})")
+                    continue
+            s = inst.call("fmi2SetFMUstate", comp, st)
+            trace.append((k, kind, STATUS[s]))
+            if kind == "roundtrip":
+                inst.free_state(st)
+            if s >= FATAL:
+                alive = False
+                continue
+            if s <= WARNING:
+                t = t_then
+                out = check_outputs(k, op, "setFMUstate")
+                if out is not None and out_then is not None and not _same(out_then, out):
+                    violations.append(f"{where(k, op)}: after setFMUstate the outputs differ from when the state"
+                                      f" was taken: {'; '.join(_changed(out_then, out))}")
+            continue
+        raise ValueError(f"unknown op {kind!r}")
+
+    if saved is not None and alive and not inst.fatal:
+        inst.free_state(saved[0])
+    # what every FMPy host does at the end, whatever happened before
+    if alive and stepping and not inst.fatal:
+        inst.call("fmi2Terminate", comp)
+    inst.fmu.fmi2FreeInstance(comp)
+    trace.append(("end", "freeInstance", "returned"))
+    if inst.getter_failed and not any("getter" in v for v in violations):
+        violations.append(f"{inst.getter_failed} failed (getters never fail: every output is a value)")
+    log = [f"{STATUS[s] if 0 <= s < 6 else s}: {m[:300]}" for s, m in inst.log][-8:]
+    gc.collect()  # objects released twice show up here rather than some cases later
+    return {"violations": violations, "trace": trace,
+            "fatal": bool(inst.fatal), "log": log}
+
+
+def run_repeated(case):
+    """``run_case`` ``case["repeat"]`` times in this process (1 by default), one instance
+    after the other; the violations of all runs (they share one interpreter)."""
+    result = None
+    for n in range(int(case.get("repeat", 1))):
+        r = run_case(case)
+        if result is None:
+            result = r
+        else:
+            result["violations"] += [f"run {n + 1}: {v}" for v in r["violations"]]
+            result["fatal"] = result["fatal"] or r["fatal"]
+            result["log"] = r["log"]
+    return result
+
+
+def _serve(fd_in, fd_out):
+    """Answer one JSON case per line with one JSON result per line, until EOF."""
+    rd = os.fdopen(fd_in, "r")
+    wr = os.fdopen(fd_out, "w")
+    for line in rd:
+        case = json.loads(line)
+        try:
+            result = run_repeated(case)
+        except Exception as e:  # a bug of the runner itself, not of the FMU
+            result = {"error": f"{type(e).__name__}: {e}"}
+        wr.write(json.dumps(result, allow_nan=True) + "\n")
+        wr.flush()
+
+
+# ===================================================================== parent side
+def _child_env():
+    env = dict(os.environ)
+    debug = Path("/lib/x86_64-linux-gnu/libc_malloc_debug.so.0")
+    if debug.exists() and sys.platform.startswith("linux"):
+        env["LD_PRELOAD"] = (str(debug) + " " + env.get("LD_PRELOAD", "")).strip()
+        env["GLIBC_TUNABLES"] = "glibc.malloc.check=3"
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+class CaseFailed(AssertionError):
+    """The child crashed, hung, or reported violations; the message carries the case."""
+
+
+class Pool:
+    """One reusable child process running cases; a fresh one after a crash or a hang."""
+
+    def __init__(self, timeout=20.0):
+        self.timeout = timeout
+        self.proc = None
+        self.cases_run = 0
+
+    def _start(self):
+        self.proc = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--serve"],
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                     cwd=str(ROOT), env=_child_env(), text=True, bufsize=1)
+
+    def _discard(self):
+        if self.proc is not None:
+            if self.proc.poll() is None:
+                self.proc.kill()
+            err = ""
+            try:
+                _, err = self.proc.communicate(timeout=5)
+            except Exception:
+                pass
+            self.proc = None
+            return (err or "").strip().splitlines()[-5:]
+        return []
+
+    def run(self, case):
+        """Result dict of ``case``; raises CaseFailed on a crash or hang."""
+        if self.proc is None or self.proc.poll() is not None:
+            self._discard()
+            self._start()
+        self.cases_run += 1
+        line = json.dumps(case, allow_nan=True)
+        try:
+            self.proc.stdin.write(line + "\n")
+            self.proc.stdin.flush()
+        except BrokenPipeError:
+            pass
+        ready, _, _ = select.select([self.proc.stdout], [], [], self.timeout)
+        if not ready:
+            self._discard()
+            raise CaseFailed(f"hang: no answer within {self.timeout:g} s\n  case: {line}")
+        answer = self.proc.stdout.readline()
+        if not answer:
+            self.proc.wait(timeout=5)
+            code = self.proc.returncode
+            tail = self._discard()
+            sig = f"signal {-code}" if code is not None and code < 0 else f"exit status {code}"
+            raise CaseFailed(f"crash: the host process died ({sig}); stderr: {' | '.join(tail)}\n  case: {line}")
+        result = json.loads(answer)
+        if result.get("fatal") or "error" in result:
+            # after fmi2Fatal pythonfmu 0.7.0 may have corrupted the heap: this child ends
+            # here, and a crash on the way out belongs to this case
+            self.proc.stdin.close()
+            try:
+                code = self.proc.wait(timeout=self.timeout)
+            except subprocess.TimeoutExpired:
+                self._discard()
+                raise CaseFailed(f"hang at exit after the case\n  case: {line}") from None
+            tail = self._discard()
+            if code != 0:
+                sig = f"signal {-code}" if code < 0 else f"exit status {code}"
+                raise CaseFailed(f"crash at exit after the case ({sig}); stderr: {' | '.join(tail)}"
+                                 f"\n  case: {line}")
+        return result
+
+    def check(self, case):
+        """Run ``case`` and raise CaseFailed unless every property held."""
+        result = self.run(case)
+        if "error" in result:
+            raise CaseFailed(f"runner error {result['error']}\n  case: {json.dumps(case, allow_nan=True)}")
+        if result["violations"]:
+            raise CaseFailed("\n".join(result["violations"]) + f"\n  case: {json.dumps(case, allow_nan=True)}"
+                             + "\n  log tail: " + " | ".join(result["log"]))
+        return result
+
+    def close(self):
+        if self.proc is not None:
+            try:
+                self.proc.stdin.close()
+                self.proc.wait(timeout=10)
+            except Exception:
+                pass
+            self._discard()
+
+
+if __name__ == "__main__":
+    if sys.argv[1:2] == ["--serve"]:
+        # the protocol gets its own descriptors: whatever the FMU prints goes to stderr
+        fd_out = os.dup(1)
+        os.dup2(2, 1)
+        _serve(0, fd_out)
+    elif sys.argv[1:2] == ["--replay"]:
+        arg = sys.argv[2]
+        case = json.loads(arg if arg.lstrip().startswith("{") else Path(arg).read_text())
+        pool = Pool()
+        try:
+            result = pool.check(case)
+            print("every property held; trace:", " ".join(f"{k}:{op}={s}" for k, op, s in result["trace"]))
+        except CaseFailed as e:
+            sys.exit(str(e))
+        finally:
+            pool.close()
+    else:
+        sys.exit("usage: fuzz_runner.py --serve | --replay CASE.json|'{...}'")

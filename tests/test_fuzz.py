@@ -1,0 +1,252 @@
+"""Property-based fuzzing of the four FMUs, each case in a child process.
+
+What is drawn (hypothesis): parameter sets (a few parameters moved inside and outside the
+min/max of each model description, and to the edge floats 0, 5e-324, 1e-300, -1, 1e300,
+NaN, +-inf), start values, input sequences (jumps, sine waves with their rates, edge
+values), step sizes (0, negative, subnormal, NaN, inf, 1 ms ... 1e6 s) and communication
+points that go backwards or jump, and call orders (inputs set between steps, FMU state
+taken and restored, serialized and deserialized, a truncated / garbage / foreign /
+poisoned state blob offered, a fixed parameter written after initialisation, reset and
+re-initialisation, terminate), always ended by freeInstance as FMPy does.
+
+What must hold (``tests/fuzz_runner.py`` checks it in the child, the test asserts it):
+the host process survives every case, freeInstance included, and answers within the
+timeout; an OK status never comes with a non-finite output or a failing getter; SpEhsa
+(efficiency model 1) never delivers more electrical energy than the work put in plus the
+energy stored at the start (E_elec + E_stored <= E_mech, margin 1e-9 of the books +
+1e-12 J); BatteryCircuit's books close (E_in = E_batt + E_dump + E_aux + E_stored +
+E_loss, same margin); a refused call (Discard, Error) leaves every output and the
+serialized state bit for bit unchanged, and no refusal is silent; a restored state gives
+back the outputs it was taken with, and reset plus the same initialisation gives the
+first initialisation's outputs.
+
+`make test` runs a bounded, derandomized number of examples (repeatable in CI);
+`make fuzz` (``SPEHSA_FUZZ_PROFILE=fuzz``, ``SPEHSA_FUZZ_EXAMPLES``, default 1000 per
+FMU) runs many more with random seeds and keeps failures in ``.hypothesis/``. A failure
+prints the case as JSON; ``python tests/fuzz_runner.py --replay 'CASE'`` reruns it.
+The explicit cases at the end are reproducers of defects found this way.
+"""
+
+import math
+import os
+
+import pytest
+from fmpy import read_model_description
+from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import strategies as st
+
+from fuzz_runner import FMU_NAMES, FMUS, Pool
+
+PROFILE = os.environ.get("SPEHSA_FUZZ_PROFILE", "ci")
+if PROFILE == "fuzz":
+    SETTINGS = settings(max_examples=int(os.environ.get("SPEHSA_FUZZ_EXAMPLES", "1000")), deadline=None,
+                        suppress_health_check=list(HealthCheck), print_blob=True)
+    TIMEOUT = 60.0
+else:  # CI: repeatable, bounded; no shrinking (each try is a child run), the case is printed
+    SETTINGS = settings(max_examples=int(os.environ.get("SPEHSA_FUZZ_EXAMPLES", "25")), deadline=None,
+                        derandomize=True, database=None, suppress_health_check=list(HealthCheck),
+                        print_blob=True, phases=[Phase.explicit, Phase.generate])
+    TIMEOUT = 20.0
+
+NAN, INF = float("nan"), float("inf")
+#: floats that break naive numerics
+EDGE_FLOATS = (0.0, -0.0, 5e-324, 1e-300, 1e-12, -1.0, 1e300, -1e300, NAN, INF, -INF)
+
+#: physically sensible ranges of each input (what a host sends most of the time)
+INPUTS = {
+    "SpEhsa": {"x": (-0.01, 0.06), "v": (-3.0, 3.0), "R_load": (0.05, 1e4), "v_bus": (0.0, 30.0)},
+    "BatteryCircuit": {"i_in": (0.0, 60.0)},
+    "RoadProfile": {},
+    "Motorcycle4Dof": {"z_road_front": (-0.1, 0.1), "z_road_rear": (-0.1, 0.1),
+                       "dz_road_front": (-5.0, 5.0), "dz_road_rear": (-5.0, 5.0),
+                       "F_shock": (-5e3, 5e3)},
+}
+#: sine waves: signal -> (offset range, amplitude range); rate inputs follow their signal
+WAVES = {
+    "SpEhsa": ({"x": ((0.0, 0.04), (0.0, 0.03))}, {"v": "x"}),
+    "BatteryCircuit": ({"i_in": ((0.0, 20.0), (0.0, 20.0))}, {}),
+    "RoadProfile": ({}, {}),
+    "Motorcycle4Dof": ({"z_road_front": ((-0.02, 0.02), (0.0, 0.08)),
+                        "z_road_rear": ((-0.02, 0.02), (0.0, 0.08)),
+                        "F_shock": ((-500.0, 500.0), (0.0, 2000.0))},
+                       {"dz_road_front": "z_road_front", "dz_road_rear": "z_road_rear"}),
+}
+
+_MD = {name: read_model_description(str(FMUS / f"{name}.fmu")) for name in FMU_NAMES}
+
+
+def _parameters(name):
+    return [v for v in _MD[name].modelVariables if v.causality == "parameter"]
+
+
+def _float(lo=-1e6, hi=1e6):
+    return st.floats(min_value=lo, max_value=hi, allow_nan=False, allow_infinity=False)
+
+
+def _param_value(var):
+    """A value for one parameter: in range, on or just past a bound, scaled, or an edge float."""
+    lo = float(var.min) if var.min is not None else -1e6
+    hi = float(var.max) if var.max is not None else 1e6
+    if var.type == "Integer":
+        return st.one_of(st.integers(int(lo), int(hi)), st.integers(int(lo) - 3, int(hi) + 3),
+                         st.sampled_from([-2**31, 2**31 - 1]))
+    start = float(var.start)
+    near = [lo, hi, math.nextafter(lo, -INF), math.nextafter(hi, INF), hi * (1 + 1e-9), lo - 1.0]
+    scaled = [start * f for f in (1e-9, 1e-3, 0.1, 10.0, 1e3, 1e9)] if start else [1e-9, 1e-3]
+    return st.one_of(_float(lo, hi), st.sampled_from(near), st.sampled_from(scaled),
+                     st.sampled_from(EDGE_FLOATS))
+
+
+def _switch_values(name):
+    """In-range values for every switch (small Integer range): each case picks a mode."""
+    out = {}
+    for v in _parameters(name):
+        if v.type == "Integer" and v.max is not None and int(v.max) - int(v.min) <= 8:
+            out[v.name] = st.integers(int(v.min), int(v.max))
+    return st.fixed_dictionaries(out)
+
+
+def _input_value(name, inp):
+    lo, hi = INPUTS[name][inp]
+    return st.one_of(_float(lo, hi), _float(lo, hi), _float(lo, hi), st.sampled_from(EDGE_FLOATS),
+                     _float(-1e9, 1e9))
+
+
+GOOD_STEPS = (1e-4, 5e-4, 1e-3, 1e-3, 1e-3, 2e-3, 5e-3)
+BAD_STEPS = (0.0, -1e-3, 5e-324, 1e-300, NAN, INF, -INF, 0.05, 1.0, 10.0, 1e6)
+SHIFTS = (-1e-3, 1e-3, -1e-9, 0.5, -1e300, NAN)
+
+
+def _step():
+    h = st.one_of(st.sampled_from(GOOD_STEPS), st.sampled_from(GOOD_STEPS), st.sampled_from(GOOD_STEPS),
+                  st.sampled_from(BAD_STEPS), _float(1e-6, 2e-3))
+    shift = st.one_of(st.just(0.0), st.just(0.0), st.just(0.0), st.just(0.0), st.just(0.0),
+                      st.sampled_from(SHIFTS))
+    return st.builds(lambda h, s: {"op": "step", "h": h, **({"shift": s} if s else {})}, h, shift)
+
+
+def _sine(name):
+    waves, rates = WAVES[name]
+    if not waves:
+        return st.builds(lambda n, h: {"op": "sine", "n": n, "h": h, "f": 1.0, "wave": {}, "rates": {}},
+                         st.integers(1, 60), st.sampled_from(GOOD_STEPS))
+    wave = st.fixed_dictionaries({k: st.tuples(_float(*o), _float(*a)) for k, (o, a) in waves.items()})
+    return st.builds(lambda n, h, f, w, chord: {"op": "sine", "n": n, "h": h, "f": f,
+                                                "wave": {k: list(v) for k, v in w.items()},
+                                                "rates": rates, "chord": chord},
+                     st.integers(1, 80), st.sampled_from(GOOD_STEPS), _float(0.2, 40.0), wave, st.booleans())
+
+
+def _ops(name):
+    inputs = list(INPUTS[name])
+    params = [v for v in _parameters(name)]
+    choices = [_step(), _step(), _step(), _sine(name),
+               st.just({"op": "get_state"}), st.just({"op": "set_state"}), st.just({"op": "roundtrip"}),
+               st.builds(lambda k: {"op": "bad_blob", "kind": k},
+                         st.sampled_from(["truncated", "empty", "garbage", "foreign", "json:nan", "json:-1",
+                                          "json:1e300", "json:0"])),
+               st.sampled_from(params).flatmap(
+                   lambda v: _param_value(v).map(lambda x: {"op": "set_param", "name": v.name, "value": x})),
+               st.just({"op": "reset"}), st.just({"op": "terminate"})]
+    if inputs:
+        choices.append(st.lists(st.sampled_from(inputs), min_size=1, unique=True).flatmap(
+            lambda names: st.fixed_dictionaries({n: _input_value(name, n) for n in names})).map(
+            lambda values: {"op": "set", "values": values}))
+        choices.append(choices[-1])
+    return st.lists(st.one_of(*choices), min_size=1, max_size=20)
+
+
+@st.composite
+def cases(draw, name):
+    """One fuzz case of FMU ``name``: parameters, start values and a call sequence."""
+    params = draw(_switch_values(name))
+    moved = draw(st.lists(st.sampled_from(_parameters(name)), max_size=3, unique_by=lambda v: v.name))
+    for v in moved:
+        params[v.name] = draw(_param_value(v))
+    start = {}
+    for inp in INPUTS[name]:
+        if draw(st.integers(0, 5)) == 0:
+            start[inp] = draw(_input_value(name, inp))
+    return {"fmu": name, "params": params, "start": start, "ops": draw(_ops(name))}
+
+
+@pytest.fixture(scope="module")
+def pool():
+    p = Pool(timeout=TIMEOUT)
+    yield p
+    p.close()
+
+
+@pytest.mark.parametrize("name", FMU_NAMES)
+def test_fuzz(pool, name):
+    """Every drawn case of this FMU keeps the host alive and every property of
+    fuzz_runner holds (see the module docstring)."""
+
+    @SETTINGS
+    @given(cases(name))
+    def check(case):
+        pool.check(case)
+
+    check()
+
+
+# ------------------------------------------------------------------ reproducers
+def _stroke_sine(n, amp=0.022, f=2.0, h=1e-3, offset=0.02):
+    """A stroke sine with instantaneous velocity (what a coupled vehicle sends)."""
+    return {"op": "sine", "n": n, "h": h, "f": f, "wave": {"x": [offset, amp]}, "rates": {"v": "x"}}
+
+
+_ETAS = {"eta_pp": 1e-300, "eta_ec": 1e-300, "eta_mul": 1e-300}
+_NO_INERTIA = {k: 0.0 for k in ("J_pl", "J_pp", "J_ec", "J_mul", "J_gen")}
+
+#: explicit cases, each a defect the fuzzing (or the reliability review before it) found;
+#: ``repeat`` runs the case that many times in one process
+REPRODUCERS = {
+    # a refused parameter comes back as fmi2Fatal; freeInstance after it released
+    # pythonfmu's objects twice (heap corruption, SIGSEGV within a few instances)
+    "spehsa-refused-parameter-then-free": {"fmu": "SpEhsa", "params": {"stroke": 0.0}, "ops": [], "repeat": 20},
+    "battery-refused-parameter-then-free": {"fmu": "BatteryCircuit", "params": {"V_rec": 20.0}, "ops": [],
+                                            "repeat": 20},
+    # a huge finite input was accepted with OK and the books became inf
+    "spehsa-x-1e300": {"fmu": "SpEhsa", "ops": [{"op": "set", "values": {"x": 1e300}}, {"op": "step", "h": 1e-3}]},
+    "spehsa-v-1e300": {"fmu": "SpEhsa", "ops": [{"op": "set", "values": {"v": 1e300}}, {"op": "step", "h": 1e-3}]},
+    # energy from nothing with status OK
+    "spehsa-L_i-1e-300": {"fmu": "SpEhsa", "params": {"L_i": 1e-300}, "ops": [_stroke_sine(100)]},
+    "spehsa-eta-1e-300": {"fmu": "SpEhsa", "params": _ETAS, "ops": [_stroke_sine(50)]},
+    "spehsa-no-inertia": {"fmu": "SpEhsa", "params": _NO_INERTIA, "ops": [_stroke_sine(5)]},
+    # an internal substep of 1e-300 s never ends
+    "spehsa-h_max-1e-300": {"fmu": "SpEhsa", "params": {"h_max": 1e-300}, "ops": [{"op": "step", "h": 1e-3}]},
+    # a step whose cost is unbounded (1e9 substeps of h_max)
+    "spehsa-step-1e6": {"fmu": "SpEhsa", "ops": [{"op": "step", "h": 1e6}]},
+    "battery-step-1e6": {"fmu": "BatteryCircuit", "ops": [{"op": "step", "h": 1e6}]},
+    "motorcycle-step-1e6": {"fmu": "Motorcycle4Dof", "ops": [{"op": "step", "h": 1e6}]},
+    # communication points that go backwards or jump were accepted with OK
+    "spehsa-time-backwards": {"fmu": "SpEhsa", "ops": [{"op": "step", "h": 1e-3},
+                                                       {"op": "step", "h": 1e-3, "shift": -1e-3}]},
+    "road-time-jump": {"fmu": "RoadProfile", "ops": [{"op": "step", "h": 1e-3, "shift": 0.5}]},
+    # foreign or poisoned state blobs were accepted, then a bare KeyError / NaN with OK
+    "battery-takes-spehsa-blob": {"fmu": "BatteryCircuit", "ops": [{"op": "bad_blob", "kind": "foreign"},
+                                                                   {"op": "step", "h": 1e-3}]},
+    "spehsa-blob-nan": {"fmu": "SpEhsa", "ops": [{"op": "step", "h": 1e-3}, {"op": "bad_blob", "kind": "json:nan"},
+                                                 {"op": "step", "h": 1e-3}]},
+    "spehsa-blob-negative": {"fmu": "SpEhsa", "ops": [{"op": "step", "h": 1e-3},
+                                                      {"op": "bad_blob", "kind": "json:-1"},
+                                                      {"op": "step", "h": 1e-3}]},
+    "spehsa-blob-truncated": {"fmu": "SpEhsa", "ops": [{"op": "bad_blob", "kind": "truncated"}], "repeat": 10},
+    # a subnormal step was accepted with OK, and every output was NaN from then on
+    "spehsa-subnormal-step": {"fmu": "SpEhsa", "ops": [{"op": "set", "values": {"v": 0.5}}, {"op": "step", "h": 1e-3},
+                                                       {"op": "step", "h": 5e-324}, {"op": "step", "h": 1e-3}]},
+    # an in-range C_1 of 1e-12 F (R_1 C_1 = 1e-14 s) made the first 0.1 ms step endless
+    "battery-C_1-1e-12": {"fmu": "BatteryCircuit", "params": {"C_1": 1e-12}, "ops": [{"op": "step", "h": 1e-4}]},
+    # a fixed parameter written after initialisation was taken silently, and a state
+    # round trip then built the physics with it (unchecked)
+    "battery-R_src-after-init": {"fmu": "BatteryCircuit", "ops": [{"op": "step", "h": 1e-3},
+                                                                  {"op": "set_param", "name": "R_src", "value": -0.0},
+                                                                  {"op": "roundtrip"}]},
+}
+
+
+@pytest.mark.parametrize("case", REPRODUCERS.values(), ids=REPRODUCERS.keys())
+def test_reproducer(pool, case):
+    """Each reproducer keeps the host alive and every property of fuzz_runner holds."""
+    pool.check({"params": {}, **case})
