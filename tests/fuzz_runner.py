@@ -39,7 +39,7 @@ it checks:
 
 The parent side (``Pool``) keeps one child alive across cases for speed, starts a fresh
 one after a crash, and turns a crash (the child dies) or a hang (no answer within the
-timeout) into a failure carrying the case. A child that saw fmi2Fatal is ended after the
+timeout, in CPU seconds of the child) into a failure carrying the case. A child that saw fmi2Fatal is ended after the
 case (pythonfmu 0.7.0 may have released objects twice) and a crash on its way out counts
 for that case. The child runs with glibc's malloc checking
 (``libc_malloc_debug``, ``glibc.malloc.check=3``) when available, so heap corruption
@@ -631,14 +631,29 @@ def _child_env():
     return env
 
 
+#: a case is a hang when its child has used ``timeout`` seconds of CPU without answering
+#: (CPU, not wall time: the machine may be shared), or WALL_FACTOR times that of wall time
+WALL_FACTOR = 10.0
+
+
+def _cpu_seconds(pid):
+    """User + system CPU time [s] of a running child (Linux /proc), None elsewhere."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 class CaseFailed(AssertionError):
     """The child crashed, hung, or reported violations; the message carries the case."""
 
 
 class Pool:
-    """One reusable child process running cases; a fresh one after a crash or a hang."""
+    """One reusable child process running cases; a fresh one after a crash or a hang.
+    ``timeout``: CPU seconds a case may take."""
 
-    def __init__(self, timeout=20.0):
+    def __init__(self, timeout=10.0):
         self.timeout = timeout
         self.proc = None
         self.cases_run = 0
@@ -673,10 +688,17 @@ class Pool:
             self.proc.stdin.flush()
         except BrokenPipeError:
             pass
-        ready, _, _ = select.select([self.proc.stdout], [], [], self.timeout)
-        if not ready:
-            self._discard()
-            raise CaseFailed(f"hang: no answer within {self.timeout:g} s\n  case: {line}")
+        cpu0, wall = _cpu_seconds(self.proc.pid), 0.0
+        while True:
+            ready, _, _ = select.select([self.proc.stdout], [], [], 0.25)
+            if ready:
+                break
+            wall += 0.25
+            cpu = _cpu_seconds(self.proc.pid)
+            used = (cpu - cpu0) if cpu is not None and cpu0 is not None else wall
+            if used > self.timeout or wall > WALL_FACTOR * self.timeout:
+                self._discard()
+                raise CaseFailed(f"hang: no answer after {used:.1f} s of CPU ({wall:.0f} s)\n  case: {line}")
         answer = self.proc.stdout.readline()
         if not answer:
             self.proc.wait(timeout=5)
@@ -690,7 +712,7 @@ class Pool:
             # here, and a crash on the way out belongs to this case
             self.proc.stdin.close()
             try:
-                code = self.proc.wait(timeout=self.timeout)
+                code = self.proc.wait(timeout=WALL_FACTOR * self.timeout)
             except subprocess.TimeoutExpired:
                 self._discard()
                 raise CaseFailed(f"hang at exit after the case\n  case: {line}") from None

@@ -41,12 +41,12 @@ PROFILE = os.environ.get("SPEHSA_FUZZ_PROFILE", "ci")
 if PROFILE == "fuzz":
     SETTINGS = settings(max_examples=int(os.environ.get("SPEHSA_FUZZ_EXAMPLES", "1000")), deadline=None,
                         suppress_health_check=list(HealthCheck), print_blob=True)
-    TIMEOUT = 60.0
+    TIMEOUT = 30.0  # CPU seconds of the child per case
 else:  # CI: repeatable, bounded; no shrinking (each try is a child run), the case is printed
     SETTINGS = settings(max_examples=int(os.environ.get("SPEHSA_FUZZ_EXAMPLES", "25")), deadline=None,
                         derandomize=True, database=None, suppress_health_check=list(HealthCheck),
                         print_blob=True, phases=[Phase.explicit, Phase.generate])
-    TIMEOUT = 20.0
+    TIMEOUT = 10.0  # CPU seconds of the child per case (a case takes well under 1 s)
 
 NAN, INF = float("nan"), float("inf")
 #: floats that break naive numerics
