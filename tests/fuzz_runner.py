@@ -503,7 +503,7 @@ def run_case(case):
                 continue
             if s <= WARNING:
                 if kind == "step":
-                    t = t_comm + float(op["h"])
+                    t = (t_comm if math.isfinite(t_comm) else t) + float(op["h"])
                 check_outputs(k, op, what)
                 continue
             # refused: nothing may have changed

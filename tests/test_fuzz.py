@@ -213,6 +213,7 @@ REPRODUCERS = {
     # energy from nothing with status OK
     "spehsa-L_i-1e-300": {"fmu": "SpEhsa", "params": {"L_i": 1e-300}, "ops": [_stroke_sine(100)]},
     "spehsa-eta-1e-300": {"fmu": "SpEhsa", "params": _ETAS, "ops": [_stroke_sine(50)]},
+    "spehsa-eta_mul-subnormal": {"fmu": "SpEhsa", "params": {"eta_mul": 5e-324}, "ops": []},
     "spehsa-no-inertia": {"fmu": "SpEhsa", "params": _NO_INERTIA, "ops": [_stroke_sine(5)]},
     # an internal substep of 1e-300 s never ends
     "spehsa-h_max-1e-300": {"fmu": "SpEhsa", "params": {"h_max": 1e-300}, "ops": [{"op": "step", "h": 1e-3}]},
@@ -223,6 +224,7 @@ REPRODUCERS = {
     # communication points that go backwards or jump were accepted with OK
     "spehsa-time-backwards": {"fmu": "SpEhsa", "ops": [{"op": "step", "h": 1e-3},
                                                        {"op": "step", "h": 1e-3, "shift": -1e-3}]},
+    "spehsa-time-nan": {"fmu": "SpEhsa", "ops": [{"op": "step", "h": 1e-3, "shift": NAN}]},
     "road-time-jump": {"fmu": "RoadProfile", "ops": [{"op": "step", "h": 1e-3, "shift": 0.5}]},
     # foreign or poisoned state blobs were accepted, then a bare KeyError / NaN with OK
     "battery-takes-spehsa-blob": {"fmu": "BatteryCircuit", "ops": [{"op": "bad_blob", "kind": "foreign"},
