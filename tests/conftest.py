@@ -20,16 +20,21 @@ def spehsa_fmu():
 
 
 def run_sine(params, amp=0.01, freq=1.0, offset=0.02, t_end=3.0, h=1e-3, R_load=5.0, v_bus=12.0,
-             record=None, phase=0.0):
-    """Drive the pure-Python Absorber with a sine (chord velocity per step).
+             record=None, phase=0.0, instantaneous=False):
+    """Drive the pure-Python Absorber with a sine: the chord velocity per step, or with
+    ``instantaneous`` the exact x'(t_k), as a coupled vehicle model sends it.
     Returns the absorber; ``record(a, t)`` is called after each step if given."""
     a = Absorber(params)
     w = 2.0 * math.pi * freq
     n = int(round(t_end / h))
     x = [offset + amp * math.sin(w * k * h + phase) for k in range(n + 1)]
-    a.start(x[0], (x[1] - x[0]) / h, R_load, v_bus)
+    if instantaneous:
+        v = [amp * w * math.cos(w * k * h + phase) for k in range(n + 1)]
+    else:
+        v = [(x[k + 1] - x[k]) / h for k in range(n)]
+    a.start(x[0], v[0], R_load, v_bus)
     for k in range(n):
-        a.step(x[k], (x[k + 1] - x[k]) / h, R_load, v_bus, h)
+        a.step(x[k], v[k], R_load, v_bus, h)
         if record is not None:
             record(a, (k + 1) * h)
     return a

@@ -7,11 +7,10 @@ host's sum is then the same sum the FMU forms (E_mech: the impulse times the cla
 speed; E_elec, E_in: the trapezoidal rule over a step taken as one piece). Where it does
 not (the FMU split the step at a regime switch, or the battery's step holds two
 substeps), the host cannot see the FMU's pieces; the books then agree only to the
-trapezoidal rule's error, and those steps are counted and bounded. E_mech with
-instantaneous velocities is checked in tests/test_spehsa_contract.py inside the stroke
-(the clamp moves at v_c = v_k + (x_k - x_end)/h); in end-stop contact the stops follow
-the plain hold x_k + v_k t today, so E_mech grows by v_c I_belt + v_k I_stop, which the
-host cannot split from F_mean (it can once the stops follow the clamp's path).
+trapezoidal rule's error, and those steps are counted and bounded. With instantaneous
+velocities the clamp and the end stops move at v_c = v_k + (x_k - x_end)/h (README,
+"Input reconstruction"), so E_mech grows by F_mean v_c h, end-stop contact included
+(here; inside the stroke also in tests/test_spehsa_contract.py).
 """
 
 import math
@@ -90,6 +89,29 @@ def test_E_mech_is_the_hosts_sum_of_F_mean_v_h(books, case):
     assert np.all(_agree(r["P_mech"] * H, dE, r["E_mech"]))       # P_mech: the mean over the step
     assert np.all(_agree(r["P_elec"] * H, _increments(r["E_elec"]), r["E_elec"]))
     assert r["E_mech"][-1] > 5.0
+
+
+def test_E_mech_with_instantaneous_velocities_into_the_end_stops(spehsa_fmu):
+    """x(t_k) and the instantaneous x'(t_k) of a 22 mm sine on the 40 mm stroke (2 mm
+    into each stop, 2 Hz, 2 s): every step's E_mech increment is F_mean v_c h to 1e-9,
+    v_c = v_k + (x_k - x_end)/h, x_end = x_(k-1) + v_(k-1) h, and the audit
+    E_mech = E_elec + E_loss + E_stored closes to 1e-4 (0.1 % is the README's claim).
+    The stops on the plain hold x_k + v_k t, while the clamp moved at v_c, broke the
+    per-step book by c_stop (v_c - v_k) terms and left 0.56 % over 10 s."""
+    n, w, amp = 2000, 2 * np.pi * 2.0, 0.022
+    t = np.arange(n) * H
+    x, v = 0.02 + amp * np.sin(w * t), amp * w * np.cos(w * t)
+    r = run(spehsa_fmu, x, v, {}, {}, ("F_mean", "F_stop", "E_mech", "E_elec", "E_loss", "E_stored", "stop_hits"),
+            name="inst_stops")
+    x_end = np.r_[x[0], x[:-1] + v[:-1] * H]
+    v_c = v + (x - x_end) / H
+    dE = _increments(r["E_mech"])
+    host = r["F_mean"] * v_c * H
+    assert np.all(_agree(dE, host, r["E_mech"])), np.abs(dE - host).max()
+    assert (r["F_stop"] > 0.0).sum() > 100 and (r["F_stop"] < 0.0).sum() > 100
+    assert r["stop_hits"][-1] == 8
+    audit = r["E_mech"] - r["E_elec"] - r["E_loss"] - r["E_stored"]
+    assert np.abs(audit).max() < 1e-4 * r["E_mech"][-1], np.abs(audit).max() / r["E_mech"][-1]
 
 
 def _regime_changes(r, v, params):

@@ -142,6 +142,26 @@ def test_energy_audit_10s(motorcycle, case):
         assert a.E["elec"] > 0.1 * a.E["mech"] and a.E["diode"] > 0.0
 
 
+@pytest.mark.parametrize("freq", [1.0, 2.0])
+def test_energy_audit_with_end_stops_and_instantaneous_velocities(motorcycle, freq):
+    """A 22 mm sine on the 40 mm stroke (2 mm into each stop) sent as x(t_k) and the
+    instantaneous x'(t_k), as a coupled vehicle does: the audit closes to 0.1 % over
+    10 s as with chord velocities. It holds because belt clamp and end stops follow one
+    path between the mounts, x_end + v_c t (README, "Input reconstruction"), so the
+    work done on the absorber is v_c times the whole impulse. (Stops on the plain hold
+    x_k + v_k t while the clamp moves at v_c left 0.51 % at 1 Hz, 0.56 % at 2 Hz.)
+    Measured: 3.6e-6 at 1 Hz, 1.0e-5 at 2 Hz. Each period enters both stops once."""
+    a = run_sine(motorcycle, amp=0.022, freq=freq, t_end=10.0, instantaneous=True)
+    assert a.E["mech"] > 100.0 and a.E["stop"] > 0.01 * a.E["mech"]
+    assert abs(_closure(a)) < 1e-3 * a.E["mech"], _closure(a) / a.E["mech"]
+    assert a.stop_hits == 2 * round(10.0 * freq)
+    # the same stroke with chord velocities: the stops take the same energy to 1 %
+    # (v_c is the step-mean velocity to second order)
+    b = run_sine(motorcycle, amp=0.022, freq=freq, t_end=10.0)
+    assert a.E["stop"] == pytest.approx(b.E["stop"], rel=1e-2)
+    assert a.E["mech"] == pytest.approx(b.E["mech"], rel=1e-2)
+
+
 @pytest.mark.parametrize("case", ["mode0 default", "mode2 bridge 5 V", "backlash 1 mm", "end stops hit"])
 def test_passive_at_every_step(motorcycle, case):
     """E_elec <= E_mech (+ the energy stored at the start, zero from rest) at every

@@ -2,11 +2,11 @@
 
 Model (all at the belt clamp, stroke metres; omega_gen = G u):
 
-    d' = v - u                                              belt stretch
+    d' = v - u                                              belt stretch (v: clamp speed v_c)
     M u' = F_b - B (K_i i + tau_f(G u))                     drivetrain, eq. (4) inertia
     L_i i' = K_gen G u - R i - V_off                        generator and load
     F_b = k_c (d - delta) + c_c (v - u)                     belt (zero inside the backlash)
-    F   = F_b + F_stop(x, v)                                force on the mounts
+    F   = F_b + F_stop(x, v)                                force on the mounts (stops on the clamp's path)
 
 M and B carry the stage efficiencies by direction of the power entering the train at
 the belt (F_b u), R and V_off the load (R_comp/R_ext by generator polarity, R_load, or
@@ -256,16 +256,20 @@ class Absorber:
     def step(self, x, v, R_load, v_bus, h):
         """Advance over one communication step [t_k, t_k + h]; R_load, v_bus held.
 
-        The end stops see the first-order hold x(t) = x_k + v_k (t - t_k). The belt clamp
-        follows the same hold but never jumps: the gap between x_k and the previous hold's
-        end point x_(k-1) + v_(k-1) h is spread over this step, so the clamp moves at
-        v_c = v_k + (x_k - x_end)/h. A host that sends chord velocities leaves no gap
-        (v_c = v_k); one that sends instantaneous velocities gets the step-mean velocity
-        to second order (the plain hold lags h/2: -2.3 % power at 1 ms on a class B
-        road); one that connects only x still drives the belt.
+        The mounts follow the first-order hold x_k + v_k (t - t_k) without jumping: the
+        gap between x_k and the previous hold's end point x_end = x_(k-1) + v_(k-1) h is
+        spread over this step, so the stroke runs x_end + v_c (t - t_k) with
+        v_c = v_k + (x_k - x_end)/h and ends at x_k + v_k h, as the hold does. Belt clamp
+        and end stops both sit between the mounts, so both follow this one path: the
+        work done on the absorber is then exactly v_c times the step's impulse, and the
+        energy books close with any velocity the host sends. A host that sends chord
+        velocities leaves no gap (v_c = v_k); one that sends instantaneous velocities
+        gets the step-mean velocity to second order (the plain hold lags h/2: -2.3 %
+        power at 1 ms on a class B road); one that connects only x still drives the belt.
         Returns a list of warning texts (empty normally).
         """
-        vc = v + (x - self.x) / h
+        x0 = self.x
+        vc = v + (x - x0) / h
         self.v = vc
         self._R_load = R_load
         self._v_bus = v_bus
@@ -281,16 +285,15 @@ class Absorber:
             hs = h / n
             for _ in range(n):
                 self._advance(hs, 0)
-        x1 = x + v * h
+        x1 = x + v * h          # = x0 + vc h up to rounding; the hold's end is the contract
         stroke = self.stroke
-        if 0.0 <= x <= stroke and 0.0 <= x1 <= stroke:
+        if 0.0 <= x0 <= stroke and 0.0 <= x1 <= stroke:
             imp_stop = f_stop_end = 0.0
-            self.E_mech += vc * self._impulse
         else:
             p = self.p
-            imp_stop, loss_stop, f_stop_end = endstop_step(x, v, h, stroke, p["k_stop"], p["c_stop"])
+            imp_stop, loss_stop, f_stop_end = endstop_step(x0, vc, h, stroke, p["k_stop"], p["c_stop"])
             self.E_stop += loss_stop
-            self.E_mech += vc * self._impulse + v * imp_stop
+        self.E_mech += vc * (self._impulse + imp_stop)
         prev = self.F_mean if self.steps else None
         self.F_mean_prev = prev
         f_mean = self.F_mean = (self._impulse + imp_stop) / h
@@ -310,8 +313,8 @@ class Absorber:
         self.x = x1
         self.P_mech = (self.E_mech - e_mech0) / h
         self.P_elec = (self.E_elec - e_elec0) / h
-        if self.outside or not (0.0 <= x1 <= stroke and 0.0 <= x <= stroke):
-            return self._stop_events(x, x1)
+        if self.outside or not (0.0 <= x1 <= stroke and 0.0 <= x0 <= stroke):
+            return self._stop_events(x0, x1)
         return ()
 
     def _stop_events(self, x0, x1):

@@ -1,8 +1,9 @@
 """End stops at x = 0 (full extension) and x = stroke (full compression).
 
 Each is a bump rubber: a spring-damper that only pushes, F = max(0, k p + c dp/dt)
-while the penetration p > 0. Over a communication step the stroke is a first-order
-hold, x(t) = x_k + v (t - t_k), so every integral below is exact.
+while the penetration p > 0. Over a communication step the stroke is linear in time,
+x(t) = x_0 + v (t - t_k) (the absorber passes the belt clamp's path: its start point and
+speed), so every integral below is exact.
 """
 
 
