@@ -4,7 +4,7 @@ VENV    := .venv
 VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 
-.PHONY: reproduce quick test bench build clean-venv
+.PHONY: reproduce quick test bench build mutate clean-venv
 
 $(STAMP): pyproject.toml
 	@test -x $(VPY) || $(PY) -m venv $(VENV)
@@ -26,6 +26,10 @@ bench: $(STAMP)
 
 build: $(STAMP)
 	$(VPY) -m harness build
+
+# the physics mutation catalogue (mutation/catalogue.py); e.g. make mutate ARGS="--jobs 2 --only battery"
+mutate: $(STAMP)
+	$(VPY) -m mutation.run $(ARGS)
 
 clean-venv:
 	rm -rf $(VENV)
