@@ -14,7 +14,6 @@ timestamps), so that the same sources give byte-identical FMUs.
 
 import hashlib
 import importlib.util
-import io
 import json
 import os
 import shutil
@@ -26,6 +25,7 @@ import zipfile
 from pathlib import Path
 
 from harness import model_description
+from harness.archive import write_zip
 
 ROOT = Path(__file__).resolve().parent.parent
 SRC = ROOT / "fmu_src"
@@ -38,9 +38,6 @@ MODELS = {
     "BatteryCircuit": ("battery",),
     "RoadProfile": ("road",),
 }
-
-_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
-
 
 def _spec(model, script=None, packages=None):
     script = Path(script) if script else SRC / f"{model}.py"
@@ -94,18 +91,6 @@ def _load_slave_class(model, script):
         sys.path.insert(0, str(ROOT))
     spec.loader.exec_module(mod)
     return getattr(mod, model)
-
-
-def _write_zip(path, entries):
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=9) as zf:
-        for name in sorted(entries):
-            info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            info.create_system = 3
-            zf.writestr(info, entries[name])
-    Path(path).write_bytes(buf.getvalue())
 
 
 def build_model(model, dest_dir=FMUS, script=None, packages=None):
@@ -166,7 +151,7 @@ def _build_here(model, dest_dir, script=None, packages=None, src=None):
         generation_tool=f"{model_description.GENERATION_TOOL} (binary: {raw.get('generationTool')})")
     entries["modelDescription.xml"] = model_description.stamp_guid(xml, entries)
     out = dest_dir / f"{model}.fmu"
-    _write_zip(out, entries)
+    write_zip(out, entries)
     return out
 
 

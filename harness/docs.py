@@ -9,30 +9,23 @@ import importlib
 import re
 from pathlib import Path
 
+from harness.tables import cell, markdown_table
+
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
 
 
-def _cell(text):
-    return str(text).replace("|", "\\|")
-
-
 def parameter_table(table):
     """Markdown table: name, value, unit, range, meaning, provenance."""
-    lines = ["| name | value | unit | range | meaning | source |", "|---|---|---|---|---|---|"]
-    for p in table:
-        value = p.value if p.kind == "integer" else f"{p.value:g}"
-        lines.append(f"| `{p.name}` | {value} | {p.unit} | {p.range_text()} | {_cell(p.description)} | "
-                     f"{_cell(p.source)} |")
-    return "\n".join(lines)
+    return markdown_table(("name", "value", "unit", "range", "meaning", "source"),
+                          ([f"`{p.name}`", p.value if p.kind == "integer" else f"{p.value:g}", p.unit,
+                            p.range_text(), cell(p.description), cell(p.source)] for p in table))
 
 
 def variable_table(variables):
     """Markdown table of inputs, outputs and calculated parameters."""
-    lines = ["| name | causality | unit | meaning |", "|---|---|---|---|"]
-    for v in variables:
-        lines.append(f"| `{v.name}` | {v.causality} | {v.unit} | {_cell(v.description)} |")
-    return "\n".join(lines)
+    return markdown_table(("name", "causality", "unit", "meaning"),
+                          ([f"`{v.name}`", v.causality, v.unit, cell(v.description)] for v in variables))
 
 
 def blocks():

@@ -1,10 +1,11 @@
 """Paper-vs-ours results: one ``Section`` per figure or table, written as Markdown
 (``results/report.md``) and CSV, and printed as a table on the terminal."""
 
-import csv
 import math
 import os
 from pathlib import Path
+
+from harness.tables import markdown_table, write_csv
 
 
 #: ``ours`` of a row whose run failed (``harness.sweep.Failure``); its verdict is FAILED
@@ -84,6 +85,16 @@ def _tol(row):
     return f"{row.tol:g} %" if row.tol_kind == "%" else f"{row.tol:g} {row.unit}"
 
 
+#: the columns of a section's table in report.md
+REPORT_COLUMNS = ("quantity", "paper (or reference)", "ours", "unit", "deviation", "tolerance", "verdict", "note")
+
+
+def _report_row(r):
+    d, pct = r.deviation
+    dev = "-" if d is None else f"{_num(d)} ({pct:+.1f} %)"
+    return [r.quantity, _num(r.paper), _num(r.ours), r.unit, dev, _tol(r), r.verdict, r.note]
+
+
 def section_markdown(sec, base=Path(".")):
     """Markdown text of one section."""
     lines = [f"## {sec.title}", "", f"Command: `{sec.command}`" + (
@@ -91,14 +102,7 @@ def section_markdown(sec, base=Path(".")):
     if sec.parameters:
         lines += [f"Parameters: {sec.parameters}", ""]
     if sec.rows:
-        lines += ["| quantity | paper (or reference) | ours | unit | deviation | tolerance | verdict | note |",
-                  "|---|---|---|---|---|---|---|---|"]
-        for r in sec.rows:
-            d, pct = r.deviation
-            dev = "-" if d is None else f"{_num(d)} ({pct:+.1f} %)"
-            lines.append(f"| {r.quantity} | {_num(r.paper)} | {_num(r.ours)} | {r.unit} | {dev} | "
-                         f"{_tol(r)} | {r.verdict} | {r.note} |")
-        lines.append("")
+        lines += [markdown_table(REPORT_COLUMNS, (_report_row(r) for r in sec.rows)), ""]
     for fig in sec.figures:
         # links relative to the directory the Markdown file is written to (``base``)
         rel = Path(os.path.relpath(Path(fig).resolve(), Path(base).resolve()))
@@ -122,11 +126,8 @@ def print_section(sec):
 
 def write_rows_csv(sec, path):
     """The rows of a section as CSV."""
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["quantity", "paper", "ours", "unit", "deviation_pct", "tolerance", "verdict", "note"])
-        for r in sec.rows:
-            w.writerow([r.quantity, r.paper, r.ours, r.unit, r.deviation[1], _tol(r), r.verdict, r.note])
+    write_csv(path, ["quantity", "paper", "ours", "unit", "deviation_pct", "tolerance", "verdict", "note"],
+              ([r.quantity, r.paper, r.ours, r.unit, r.deviation[1], _tol(r), r.verdict, r.note] for r in sec.rows))
 
 
 def write_report(sections, out_dir, total_time, quick, without_results=()):

@@ -46,13 +46,13 @@ docs/motorcycle.md. A master that wants chords would need a non-SSP connection.
 """
 
 import atexit
-import io
 import shutil
 import tempfile
 import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+from harness.archive import zip_bytes
 from harness.build import FMUS, ROOT
 from harness.cosim import System
 from harness.errors import UserError
@@ -93,7 +93,6 @@ _NS = {
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
 }
-_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
 
 def _model_description(model):
@@ -193,17 +192,11 @@ def ssd_text(sources=None, params=None, step=STEP):
 
 
 def ssp_bytes(params=None, step=STEP):
-    """The .ssp archive (deterministic: sorted entries, fixed timestamps)."""
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
-        entries = [("SystemStructure.ssd", ssd_text(params=params, step=step).encode())]
-        entries += [(f"resources/{m}.fmu", (FMUS / f"{m}.fmu").read_bytes()) for _, m in COMPONENTS]
-        for name, data in sorted(entries):
-            info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            zf.writestr(info, data)
-    return buf.getvalue()
+    """The .ssp archive (deterministic: sorted entries, fixed timestamps; the FMUs
+    inside are deflated already, so zlib's default level)."""
+    entries = [("SystemStructure.ssd", ssd_text(params=params, step=step).encode())]
+    entries += [(f"resources/{m}.fmu", (FMUS / f"{m}.fmu").read_bytes()) for _, m in COMPONENTS]
+    return zip_bytes(entries, level=None)
 
 
 def bare_ssd_text(params=None, step=STEP):

@@ -23,7 +23,6 @@ The shipped records are SYNTHETIC (data/bench/, made by the model with known T_c
 backlash and noise): recovering their T_cu tests the procedure, not the model.
 """
 
-import csv
 import time
 from pathlib import Path
 
@@ -34,6 +33,7 @@ from harness import bench, options, plots
 from harness.bench_record import read_record
 from harness.errors import UserError
 from harness.report import Section
+from harness.tables import write_csv
 
 NAME = "fig10"
 TITLE = "Fig. 10: Coulomb friction by SQP on a quasi-static triangular record (10 mm, 0.03 Hz, 10 ohm)"
@@ -239,13 +239,11 @@ def run(args, out):
 
     rec, fit, _, prob, _, _, _ = primary
     sec.figures.append(_plot(rec, prob, fit, out / "fig10.png"))
-    with open(out / "fig10_curves.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["t_s", "x_m", "F_record_N", "F_model_no_friction_N", "F_model_fitted_N", "in_objective"])
-        s0 = prob.sims(0.0)[0]["F_end"]
-        s1 = prob.sims(fit.value)[0]["F_end"]
-        for row in zip(rec.t, rec.x, rec.F, s0, s1, prob.masks[0].astype(int)):
-            w.writerow([f"{q:.7g}" for q in row])
+    s0 = prob.sims(0.0)[0]["F_end"]
+    s1 = prob.sims(fit.value)[0]["F_end"]
+    write_csv(out / "fig10_curves.csv",
+              ["t_s", "x_m", "F_record_N", "F_model_no_friction_N", "F_model_fitted_N", "in_objective"],
+              ([f"{q:.7g}" for q in row] for row in zip(rec.t, rec.x, rec.F, s0, s1, prob.masks[0].astype(int))))
 
     if not args.no_viscous:
         drecs = _records(args.dynamic_record, DYNAMIC)

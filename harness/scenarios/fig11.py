@@ -16,13 +16,13 @@ and the sensor noise do to the comparison -- not the model's validity; the row
 "noise floor" is the model *with* the record's backlash, whose deviation is the noise.
 """
 
-import csv
 from pathlib import Path
 
 
 from harness import bench, options, plots
 from harness.bench_record import read_record
 from harness.report import Section
+from harness.tables import write_csv
 from harness.scenarios import fig10
 
 NAME = "fig11"
@@ -102,13 +102,9 @@ def run(args, out):
         aU.set_xlabel("time [s]")
         aU.set_ylabel("voltage [V]")
     sec.figures.append(plots.save(fig, out / "fig11.png"))
-    with open(out / "fig11_curves.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["record", "t_s", "x_m", "F_record_N", "F_model_N", "u_record_V", "u_model_V"])
-        for rec, s in rows:
-            for k in range(len(rec)):
-                w.writerow([rec.name] + [f"{q:.7g}" for q in (rec.t[k], rec.x[k], rec.F[k], s["F_end"][k],
-                                                               rec.u[k], s["u_gen"][k])])
+    write_csv(out / "fig11_curves.csv", ["record", "t_s", "x_m", "F_record_N", "F_model_N", "u_record_V", "u_model_V"],
+              ([rec.name] + [f"{q:.7g}" for q in (rec.t[k], rec.x[k], rec.F[k], s["F_end"][k], rec.u[k], s["u_gen"][k])]
+               for rec, s in rows for k in range(len(rec))))
     syn = [r for r in recs if r.synthetic]
     if syn:
         m = syn[0].meta

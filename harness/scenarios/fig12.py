@@ -13,13 +13,13 @@ it the generator is disconnected from the stroke, coasts and is stopped by frict
 then is re-engaged with an impact through the belt stiffness.
 """
 
-import csv
 
 import numpy as np
 
 from harness import bench, options, plots
 from harness.errors import UserError
 from harness.report import Section
+from harness.tables import write_csv
 
 NAME = "fig12"
 TITLE = "Fig. 12: backlash effect on the generated voltage, small sinusoidal stroke"
@@ -92,17 +92,13 @@ def run(args, out):
     ax[0][1].set_title("b) backlash effect vs amplitude")
     ax[0][1].legend(fontsize=8)
     sec.figures.append(plots.save(fig, out / "fig12.png"))
-    with open(out / "fig12_curves.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["t_s", "x_m", "u_no_backlash_V", "u_backlash_V", "F_no_backlash_N", "F_backlash_N"])
-        for row in zip(t, r0.w("x"), r0.w("u_gen"), r1.w("u_gen"), r0.w("F_mean"), r1.w("F_mean")):
-            w.writerow([f"{q:.7g}" for q in row])
-    with open(out / "fig12_sweep.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["amplitude_m", "u_rms_no_backlash_V", "u_rms_backlash_V", "P_mean_no_backlash_W",
-                    "P_mean_backlash_W"])
-        for row in sweep:
-            w.writerow([f"{q:.7g}" for q in row])
+    write_csv(out / "fig12_curves.csv",
+              ["t_s", "x_m", "u_no_backlash_V", "u_backlash_V", "F_no_backlash_N", "F_backlash_N"],
+              ([f"{q:.7g}" for q in row]
+               for row in zip(t, r0.w("x"), r0.w("u_gen"), r1.w("u_gen"), r0.w("F_mean"), r1.w("F_mean"))))
+    write_csv(out / "fig12_sweep.csv",
+              ["amplitude_m", "u_rms_no_backlash_V", "u_rms_backlash_V", "P_mean_no_backlash_W", "P_mean_backlash_W"],
+              ([f"{q:.7g}" for q in row] for row in sweep))
     sec.note("The backlash is the FMU's own (parameter `backlash`, a dead zone of the belt path); its "
              "value 0.5 mm at the stroke (0.34 rad at the generator, 1.4 deg at the pulley) is our "
              "assumption for the synthetic prototype: planetary and bevel play plus belt-tooth clearance. "

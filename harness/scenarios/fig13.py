@@ -11,10 +11,10 @@ might reconcile the paper's ratio 2.5 / 0.4 = 6.25 with the model's 16.
 """
 
 import argparse
-import csv
 
 from harness import bench, calibration, options, plots
 from harness.report import Section
+from harness.tables import write_csv
 
 NAME = "fig13"
 TITLE = "Fig. 13: prototype power, sine 5 mm 1 Hz and 10 mm 2 Hz, and the generator calibration"
@@ -87,12 +87,9 @@ def run(args, out):
         ax[0][j].set_title(f"{lab}) {A * 1e3:g} mm, {f:g} Hz, {args.load:g} ohm")
         ax[0][j].legend(fontsize=7)
     sec.figures.append(plots.save(fig, out / "fig13.png"))
-    with open(out / "fig13_curves.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["test", "t_s", "x_m", "P_model_W", "P_backlash_W", "u_model_V"])
-        for lab, (A, f, r0, r1) in runs.items():
-            for row in zip(r0.w("t"), r0.w("x"), r0.w("P_elec"), r1.w("P_elec"), r0.w("u_gen")):
-                w.writerow([lab] + [f"{q:.7g}" for q in row])
+    write_csv(out / "fig13_curves.csv", ["test", "t_s", "x_m", "P_model_W", "P_backlash_W", "u_model_V"],
+              ([lab] + [f"{q:.7g}" for q in row] for lab, (A, f, r0, r1) in runs.items()
+               for row in zip(r0.w("t"), r0.w("x"), r0.w("P_elec"), r1.w("P_elec"), r0.w("u_gen"))))
     sec.note(cal.summary().replace("\n", "; "))
     hy = {name: (rp, rm) for name, rp, rm, _ in hyps}
     pm = [m["P_mech_mean"] for m in cal.metrics]

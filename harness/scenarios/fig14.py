@@ -7,13 +7,13 @@ paper's figure has no numbers; the rows give ours (mean and RMS power, stroke ra
 for reference.
 """
 
-import csv
 
 import numpy as np
 
 from harness import options, plots, sweep, system
 from harness.errors import UserError
 from harness.report import FAILED, Section
+from harness.tables import write_csv
 from harness.scenarios.table1 import run_cell
 
 NAME = "fig14"
@@ -71,9 +71,7 @@ def run(args, out):
     ax[2][0].set_xlabel("time [s]")
     ax[2][0].set_title("c) instantaneous electrical power")
     sec.figures.append(plots.save(fig, out / "fig14.png"))
-    with open(out / "fig14_curves.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["t_s", "z_front_m", "z_rear_m", "x_shock_m", "P_elec_W"])
-        for row in zip(t, s["road.z_front"], s["road.z_rear"], s["bike.x_shock"], s["absorber.P_elec"]):
-            w.writerow([f"{q:.9g}" for q in row])
+    write_csv(out / "fig14_curves.csv", ["t_s", "z_front_m", "z_rear_m", "x_shock_m", "P_elec_W"],
+              ([f"{q:.9g}" for q in row]
+               for row in zip(t, s["road.z_front"], s["road.z_rear"], s["bike.x_shock"], s["absorber.P_elec"])))
     return sec

@@ -8,10 +8,10 @@ motorcycle's rear wheel travel is 56 mm against a 75 mm bump, docs/motorcycle.md
 stroke beyond 40 mm is the end-stop rubber's compression.
 """
 
-import csv
 
 from harness import plots, sweep, system
 from harness.report import FAILED, Section
+from harness.tables import write_csv
 from harness.scenarios.table2 import SPEEDS, WINDOW, bump_run
 
 NAME = "fig15"
@@ -61,9 +61,6 @@ def run(args, out):
     ax[2][0].set_xlabel("time since the front wheel reaches the bump [s] (shaded: the 1 s window)")
     ax[2][0].set_title("c) electrical power")
     sec.figures.append(plots.save(fig, out / "fig15.png"))
-    with open(out / "fig15_curves.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["speed_kmh", "t_since_front_s", "x_shock_m", "u_gen_V", "P_elec_W"])
-        for row in rows:
-            w.writerow([f"{q:.9g}" for q in row])
+    write_csv(out / "fig15_curves.csv", ["speed_kmh", "t_since_front_s", "x_shock_m", "u_gen_V", "P_elec_W"],
+              ([f"{q:.9g}" for q in row] for row in rows))
     return sec

@@ -17,13 +17,13 @@ The figure is the paper's example "for a sinusoidal type of motion": SpEhsa alon
 stretch of the class B, 60 km/h road.
 """
 
-import csv
 
 import numpy as np
 
 from harness import options, plots, sweep, system
 from harness.drive import drive, sine
 from harness.report import FAILED, Section
+from harness.tables import write_csv
 from harness.scenarios import table1, table2
 
 NAME = "fig16"
@@ -115,9 +115,5 @@ def run(args, out):
     if not sweep.failed(res[-1]):
         ax[0][1].legend(fontsize=8)
     sec.figures.append(plots.save(fig, out / "fig16.png"))
-    with open(out / "fig16_runs.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["run", "E_elec_J", "E_mech_J", "efficiency"])
-        for row in per:
-            w.writerow(row)
+    write_csv(out / "fig16_runs.csv", ["run", "E_elec_J", "E_mech_J", "efficiency"], per)
     return sec

@@ -18,13 +18,13 @@ measure when the crest factor exceeds 9, as for a single shock). a is the vertic
 acceleration of the sprung mass at its centre of gravity (bike ``a_body``).
 """
 
-import csv
 
 import numpy as np
 
 from harness import iso2631, options, plots, sweep, system
 from harness.errors import UserError
 from harness.report import FAILED, Section
+from harness.tables import write_csv
 
 NAME = "fig17"
 TITLE = "Fig. 17: sprung-mass acceleration over a point obstacle, EHSA vs oil damper"
@@ -111,9 +111,7 @@ def run(args, out):
     ax[1][0].set_xlabel("time since the front wheel reaches the obstacle [s]")
     ax[1][0].legend()
     sec.figures.append(plots.save(fig, out / "fig17.png"))
-    with open(out / "fig17_curves.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["t_since_front_s", "a_ehsa_mps2", "a_oil_mps2", "x_ehsa_m", "x_oil_m"])
-        for row in zip(ehsa["t"] - ehsa["t_front"], ehsa["a"], oil["a"], ehsa["x"], oil["x"]):
-            w.writerow([f"{q:.9g}" for q in row])
+    write_csv(out / "fig17_curves.csv", ["t_since_front_s", "a_ehsa_mps2", "a_oil_mps2", "x_ehsa_m", "x_oil_m"],
+              ([f"{q:.9g}" for q in row]
+               for row in zip(ehsa["t"] - ehsa["t_front"], ehsa["a"], oil["a"], ehsa["x"], oil["x"])))
     return sec

@@ -19,7 +19,6 @@ centred at 0.06 m (the paper's Section VI study has no end stop either).
   FMUs, the coupling condition h < R_i C_bus.
 """
 
-import csv
 
 import numpy as np
 
@@ -30,6 +29,7 @@ from fmu_src.sp_ehsa.params import parameter_set
 from harness import options, plots
 from harness.pair import run_pair
 from harness.report import Section
+from harness.tables import write_csv
 
 NAME = "fig19"
 TITLE = "Fig. 19: battery state of charge and the damping of the SP-EHSA (bridge, capacitor, battery)"
@@ -255,11 +255,7 @@ def add_arguments(parser):
 
 
 def _write_csv(path, header, columns):
-    with open(path, "w", newline="") as fh:
-        wr = csv.writer(fh)
-        wr.writerow(header)
-        for row in zip(*columns):
-            wr.writerow([f"{q:.9g}" if isinstance(q, float) else q for q in row])
+    write_csv(path, header, ([f"{q:.9g}" if isinstance(q, float) else q for q in row] for row in zip(*columns)))
 
 
 def run(args, out):

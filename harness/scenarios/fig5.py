@@ -10,7 +10,6 @@ efficiency by direction of power flow (efficiency_model 1, our default) and with
 near-rigid belt, to show what each changes.
 """
 
-import csv
 
 import numpy as np
 
@@ -19,6 +18,7 @@ from fmu_src.sp_ehsa.params import parameter_set
 from harness import options, plots
 from harness.drive import drive, sine
 from harness.report import Section
+from harness.tables import write_csv
 
 NAME = "fig5"
 TITLE = "Fig. 5: equation model vs computational model (FMU), 5 ohm, sinusoidal stroke"
@@ -123,9 +123,6 @@ def run(args, out):
     ax[0][1].set_title("b) force-velocity")
     sec.figures.append(plots.save(fig, out / "fig5.png"))
 
-    with open(out / "fig5_curves.csv", "w", newline="") as fh:
-        wr = csv.writer(fh)
-        wr.writerow(["t_s", "x_m", "v_mps", "F_fmu_N", "F_equation_N"])
-        for row in zip(t, x, v, f, f_eq):
-            wr.writerow([f"{q:.9g}" for q in row])
+    write_csv(out / "fig5_curves.csv", ["t_s", "x_m", "v_mps", "F_fmu_N", "F_equation_N"],
+              ([f"{q:.9g}" for q in row] for row in zip(t, x, v, f, f_eq)))
     return sec

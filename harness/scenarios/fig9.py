@@ -13,7 +13,6 @@ regression: c in F = c v + F_c sign(v) + m a + F0 away from the reversals), mean
 electrical power. The regression damping is compared with eq. (5) for every load.
 """
 
-import csv
 import time
 
 import numpy as np
@@ -22,6 +21,7 @@ from fmu_src.sp_ehsa import drivetrain, generator
 from harness import bench, options, plots, sweep
 from harness.errors import UserError
 from harness.report import FAILED, Section
+from harness.tables import write_csv
 
 NAME = "fig9"
 TITLE = "Fig. 9: bench matrix (2.5-10 mm x 0.5-4 Hz x 2-94 ohm) and force loops at 10 mm, 0.5 Hz"
@@ -143,23 +143,16 @@ def run(args, out):
             None, FAILED if sweep.failed(r) else r["P_elec_mean"], "W", note=f"run FAILED: {r.reason}" if sweep.failed(r) else "")
 
     # --- CSV of the matrix
-    with open(out / "fig9_matrix.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["case", "amplitude_m", "frequency_Hz", "R_load_ohm", "F_peak_N", "c_energy_Nspm",
-                    "c_fit_Nspm", "c_eq5_Nspm", "F_fric_fit_N", "P_elec_mean_W", "P_elec_peak_W",
-                    "P_mech_mean_W", "energy_error_rel"])
-        for r in mat + [r for r in (sc, oc) if not sweep.failed(r)]:
-            w.writerow([r["label"], r["A"], r["f"], f"{r['R']:g}"] + [
-                f"{r[k]:.6g}" for k in ("F_peak", "c_energy", "c_fit", "c_eq5", "F_fric_fit", "P_elec_mean",
-                                        "P_elec_peak", "P_mech_mean", "energy_error_rel")])
-    with open(out / "fig9_loops.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["R_load_ohm", "t_s", "x_m", "v_mps", "F_N"])
-        for r in [loop[R] for R in loads] + [sc, oc]:
-            if sweep.failed(r):
-                continue
-            for row in zip(*r["curves"]):
-                w.writerow([f"{r['R']:g}"] + [f"{q:.7g}" for q in row])
+    write_csv(out / "fig9_matrix.csv",
+              ["case", "amplitude_m", "frequency_Hz", "R_load_ohm", "F_peak_N", "c_energy_Nspm", "c_fit_Nspm",
+               "c_eq5_Nspm", "F_fric_fit_N", "P_elec_mean_W", "P_elec_peak_W", "P_mech_mean_W", "energy_error_rel"],
+              ([r["label"], r["A"], r["f"], f"{r['R']:g}"]
+               + [f"{r[k]:.6g}" for k in ("F_peak", "c_energy", "c_fit", "c_eq5", "F_fric_fit", "P_elec_mean",
+                                          "P_elec_peak", "P_mech_mean", "energy_error_rel")]
+               for r in mat + [r for r in (sc, oc) if not sweep.failed(r)]))
+    write_csv(out / "fig9_loops.csv", ["R_load_ohm", "t_s", "x_m", "v_mps", "F_N"],
+              ([f"{r['R']:g}"] + [f"{q:.7g}" for q in row]
+               for r in [loop[R] for R in loads] + [sc, oc] if not sweep.failed(r) for row in zip(*r["curves"])))
 
     # --- Fig. 9 a-b
     fig, ax = plots.figure(2, 1, size=(6.0, 4.4))

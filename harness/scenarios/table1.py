@@ -20,7 +20,6 @@ until the relative SEM of both P_mean and P_rms is below ``--sem`` (2 %). Nothin
 I: the FMUs run with their documented parameters.
 """
 
-import csv
 import math
 
 import numpy as np
@@ -28,6 +27,7 @@ import numpy as np
 from harness import options, plots, sweep, system
 from harness.errors import UserError
 from harness.report import FAILED, Section
+from harness.tables import write_csv
 
 NAME = "table1"
 TITLE = "Table I: harvested power by road class and speed (ISO 8608 A-E, 20-100 km/h)"
@@ -250,23 +250,13 @@ def _notes(sec, stats, duration):
 
 
 def _write(out, runs, stats):
-    with open(out / "table1_runs.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        keys = ["road_class", "speed", "seed", "duration", "step", "scheme", "P_mean", "P_rms", "P_mech",
-                "x_max", "x_min", "stop_hits", "airborne"]
-        w.writerow(keys)
-        for rs in runs.values():
-            for r in rs:
-                if not sweep.failed(r):
-                    w.writerow([r[k] for k in keys])
-    with open(out / "table1_cells.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        keys = ["n", "P_mean", "sem_pct", "P_rms", "sem_rms_pct", "P_mech", "x_max", "x_min", "hits_per_min",
-                "airborne"]
-        w.writerow(["class", "speed_kmh", "paper_W"] + keys)
-        for c, v, paper in cells():
-            if (c, v) in stats:
-                w.writerow([c, v, paper] + [stats[(c, v)][k] for k in keys])
+    keys = ["road_class", "speed", "seed", "duration", "step", "scheme", "P_mean", "P_rms", "P_mech",
+            "x_max", "x_min", "stop_hits", "airborne"]
+    write_csv(out / "table1_runs.csv", keys,
+              ([r[k] for k in keys] for rs in runs.values() for r in rs if not sweep.failed(r)))
+    keys = ["n", "P_mean", "sem_pct", "P_rms", "sem_rms_pct", "P_mech", "x_max", "x_min", "hits_per_min", "airborne"]
+    write_csv(out / "table1_cells.csv", ["class", "speed_kmh", "paper_W"] + keys,
+              ([c, v, paper] + [stats[(c, v)][k] for k in keys] for c, v, paper in cells() if (c, v) in stats))
 
 
 def _plot(out, stats):

@@ -20,7 +20,6 @@ flexible tyre also flattens the bump) and is reported beside the primary result,
 instead of it. Nothing is fitted to Table II.
 """
 
-import csv
 import math
 
 import numpy as np
@@ -28,6 +27,7 @@ import numpy as np
 from harness import options, plots, sweep, system
 from harness.errors import UserError
 from harness.report import FAILED, Section
+from harness.tables import write_csv
 
 NAME = "table2"
 TITLE = "Table II: average power over the 75 mm x 300 mm speed bump, 10/15/20 km/h"
@@ -153,14 +153,10 @@ def run(args, out):
                  f"{v:g} km/h {sweep.value(res[('point contact', v)], 'E_total'):.1f} / "
                  f"{sweep.value(res[('rigid-wheel path', v)], 'E_total'):.1f}"
                  for v in SPEEDS) + " (point contact / rigid-wheel path).")
-    with open(out / "table2_runs.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        keys = ["speed", "bump_length", "P_avg", "E_window", "E_mech_window", "E_total", "x_max", "x_min",
-                "u_peak", "P_peak", "stop_hits", "airborne_front", "airborne_rear", "step", "scheme"]
-        w.writerow(["variant"] + keys)
-        for (variant, _), r in res.items():
-            if not sweep.failed(r):
-                w.writerow([variant] + [r[k] for k in keys])
+    keys = ["speed", "bump_length", "P_avg", "E_window", "E_mech_window", "E_total", "x_max", "x_min",
+            "u_peak", "P_peak", "stop_hits", "airborne_front", "airborne_rear", "step", "scheme"]
+    write_csv(out / "table2_runs.csv", ["variant"] + keys,
+              ([variant] + [r[k] for k in keys] for (variant, _), r in res.items() if not sweep.failed(r)))
     fig, ax = plots.figure(1, 1, size=(6.0, 4.0))
     a = ax[0][0]
     a.plot(SPEEDS, PAPER, "kx-", ms=9, label="paper Table II")
