@@ -191,7 +191,7 @@ CATALOGUE = (
       "self.E_copper += self.Ri * hh * (abs(i) + abs(i1))",
       "copper loss integrated over |i| instead of i^2"),
     M("spehsa-plain-hold", "fmu_src/sp_ehsa/absorber.py",
-      "vc = v + (x - self.x) / h",
+      "vc = v + (x - x0) / h",
       "vc = v",
       "input reconstruction lost: the clamp follows v only (lags h/2 for instantaneous velocities, "
       "a host connecting only x no longer drives the belt)"),
