@@ -15,8 +15,7 @@ mutant, e.g. K_i for K_gen while both default to 0.098 and every test sets them
 equal) are left out: there is no physics to test.
 
 ``TESTS`` maps each physics package to the test files that exercise it (the runner
-runs the union for a mutation's package, fastest file first, stopping at the first
-failure); ``STALE`` are the tests that check fmus/ against fmu_src/ (a mutation makes
+runs them in this order, cheapest first, stopping at the first failure); ``STALE`` are the tests that check fmus/ against fmu_src/ (a mutation makes
 them fail by construction, and they rebuild everything twice).
 """
 
@@ -72,16 +71,17 @@ class Mutation:
 SLAVE_PACKAGE = {"SpEhsa": "sp_ehsa", "BatteryCircuit": "battery", "Motorcycle4Dof": "vehicle",
                  "RoadProfile": "road"}
 
-_SPEHSA = ["test_sp_ehsa_physics.py", "test_spehsa_contract.py", "test_reference_spehsa.py",
-           "test_energy_books.py", "test_physics_kills.py", "test_fmi.py", "test_bench.py",
-           "test_harness.py", "test_coupling.py", "test_fig19.py", "test_system.py"]
+#: each list cheapest file first (a killed mutation stops at its first failure)
+_SPEHSA = ["test_spehsa_contract.py", "test_sp_ehsa_physics.py", "test_physics_kills.py",
+           "test_energy_books.py", "test_reference_spehsa.py", "test_fmi.py", "test_harness.py",
+           "test_bench.py", "test_coupling.py", "test_fig19.py", "test_system.py"]
 _VEHICLE = ["test_motorcycle.py", "test_physics_kills.py", "test_coupling.py", "test_system.py"]
 
 #: physics package -> the test files (under tests/) that exercise it
 TESTS = {
     "sp_ehsa": _SPEHSA,
-    "battery": ["test_battery.py", "test_reference_battery.py", "test_energy_books.py",
-                "test_physics_kills.py", "test_native_battery.py", "test_fig19.py"],
+    "battery": ["test_battery.py", "test_physics_kills.py", "test_energy_books.py",
+                "test_reference_battery.py", "test_native_battery.py", "test_fig19.py"],
     "vehicle": _VEHICLE,
     "road": ["test_road.py", "test_physics_kills.py", "test_system.py", "test_coupling.py"],
     "numerics": list(dict.fromkeys(_SPEHSA + _VEHICLE)),
@@ -99,8 +99,8 @@ STALE = (
 )
 
 #: regression pins: tests that compare with data the model itself generated earlier
-#: (the shipped synthetic bench records, fits to them, a pinned random synthesis) or
-#: with tables generated from the code. A mutation they alone catch is reported as
+#: (the shipped synthetic bench records, fits to them, a pinned random synthesis), with
+#: tables generated from the code, or with a port of the same code (the C battery). A mutation they alone catch is reported as
 #: "pin-only": a physics test is missing.
 PINS = (
     "tests/test_bench.py::test_shipped_records_labelled_and_current",
@@ -114,6 +114,8 @@ PINS = (
     "tests/test_road.py::test_docs_table_is_current",
     "tests/test_battery.py::test_docs_list_every_variable_and_parameter",
     "tests/test_motorcycle.py::test_docs_list_every_variable",
+    "tests/test_native_battery.py::test_c_equals_python_every_step",
+    "tests/test_native_battery.py::test_calculated_parameters",
 )
 
 M = Mutation

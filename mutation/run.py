@@ -11,10 +11,9 @@ with the staleness tests left out:
    seen only as a difference from data the model generated earlier, so a physics test
    is missing); no failure is "survived".
 
-Before the mutations, the same selection runs once without any mutation (the
-baseline): it must pass (a test that already fails cannot kill anything; such tests
-are listed and left out), and its timings order the files. The baseline is kept in
-results/mutation/ and reused while the sources and tests are unchanged.
+The files run in the catalogue's order (fastest first). At the end, every test that
+killed a mutation runs on an unmutated copy (one pytest run): one that fails there too
+killed nothing; it is left out (and listed) and its mutations run again.
 
 mutmut and cosmic-ray generate their own operator mutations of Python expressions
 and run the tests in the process they mutated; neither takes a hand-written
@@ -23,13 +22,13 @@ catalogue of physics bugs, and neither rebuilds the FMUs between mutation and te
 runner.
 
 Cost on 2 cores: a build is about 5 s; a killed mutation usually stops within the
-first file or two (tens of seconds); a surviving one runs its package's whole
-selection (minutes). ``--jobs 2`` runs two mutations at a time.
+first file or two (tens of seconds to a few minutes); a surviving one runs its
+package's whole selection (several minutes, the sp_ehsa one most). ``--jobs 2`` runs
+two mutations at a time.
 """
 
 import argparse
 import concurrent.futures
-import hashlib
 import json
 import os
 import shutil
@@ -44,7 +43,6 @@ from mutation import catalogue
 from mutation.catalogue import CATALOGUE, PINS, STALE, TESTS, CatalogueError
 
 ROOT = Path(__file__).resolve().parent.parent
-CACHE = ROOT / "results" / "mutation"
 _IGNORE = {".git", ".venv", "results", "__pycache__", "build", ".pytest_cache", "sp_ehsa.egg-info"}
 
 KILLED, PIN_ONLY, SURVIVED, TIMEOUT, ERROR = "killed", "pin-only", "survived", "timeout", "error"
@@ -139,12 +137,11 @@ def _in(nodeid, files):
     return nodeid.split("::")[0] in files
 
 
-def selection(package, baseline):
-    """(ordered test files, physics deselections, pins) for a package."""
+def selection(package, failing=()):
+    """(test files in the catalogue's order, fastest first; physics deselections; pins)
+    for a package; ``failing``: tests known to fail without any mutation."""
     files = [f"tests/{f}" for f in TESTS[package] if (ROOT / "tests" / f).exists()]
-    cost = baseline.get("file_seconds", {}) if baseline else {}
-    files.sort(key=lambda f: cost.get(f, 0.0))
-    failing = baseline.get("failing", []) if baseline else []
+    failing = sorted(failing)
     pins = [p for p in PINS if _in(p, files) and p not in failing]
     drop = [n for n in list(STALE) + list(PINS) + failing if _in(n, files)]
     return files, drop, pins
@@ -154,55 +151,28 @@ def _deselect(nodeids):
     return [a for n in nodeids for a in ("--deselect", n)]
 
 
-# ------------------------------------------------------------------ baseline
-def source_digest(root=ROOT):
-    """sha256 over the files a mutation run depends on (sources, tests, catalogue)."""
-    h = hashlib.sha256()
-    for rel in sorted(project_files(root)):
-        if rel.startswith(("fmu_src/", "tests/", "harness/", "mutation/", "native/", "data/")):
-            h.update(rel.encode() + b"\0" + (Path(root) / rel).read_bytes() + b"\0")
-    return h.hexdigest()
-
-
-def run_baseline(packages, timeout, log, reuse=False):
-    """Run the unmutated selection of ``packages``: per-file seconds, failing tests.
-    ``reuse``: take the kept baseline even if the sources changed since (its timings
-    only order the files; its failing tests may be out of date)."""
-    files = sorted({f"tests/{f}" for p in packages for f in TESTS[p] if (ROOT / "tests" / f).exists()})
-    digest = source_digest()
-    cached = CACHE / "baseline.json"
-    if cached.exists():
-        data = json.loads(cached.read_text())
-        if (reuse or data.get("digest") == digest) and set(files) <= set(data.get("files", [])):
-            log(f"baseline: reused {cached.relative_to(ROOT)} ({len(data['failing'])} failing)")
-            return data
-    log(f"baseline: {len(files)} test files without mutation ...")
-    t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="spehsa_mutate_base_") as tmp:
+# ------------------------------------------------------------------ control copy
+def failing_unmutated(nodeids, timeout):
+    """The tests among ``nodeids`` that fail on an unmutated copy (built here): they
+    killed nothing. One pytest run for all of them."""
+    nodeids = sorted(set(nodeids))
+    if not nodeids:
+        return set()
+    with tempfile.TemporaryDirectory(prefix="spehsa_mutate_control_") as tmp:
         where = scratch_copy(Path(tmp) / "p")
         err = build(where, timeout)
         if err:
-            raise RuntimeError(f"baseline {err}")
-        code, rows, tail = pytest(where, files + _deselect(STALE), timeout, "base")
+            raise RuntimeError(f"unmutated copy: {err}")
+        code, rows, tail = pytest(where, nodeids, timeout, "control")
     if code is None or code not in (0, 1):
-        raise RuntimeError(f"baseline pytest did not run through (exit {code}):\n{tail}")
-    secs = {}
-    for nodeid, s, _ in rows:
-        f = nodeid.split("::")[0]
-        secs[f] = secs.get(f, 0.0) + s
-    data = {"digest": digest, "files": files, "file_seconds": secs,
-            "failing": sorted({n.split("[")[0] for n, _, failed in rows if failed}),
-            "seconds": time.perf_counter() - t0}
-    CACHE.mkdir(parents=True, exist_ok=True)
-    cached.write_text(json.dumps(data, indent=1))
-    log(f"baseline: {len(rows)} tests in {data['seconds']:.0f} s, {len(data['failing'])} failing"
-        + "".join(f"\n  failing without any mutation (left out): {n}" for n in data["failing"]))
-    return data
+        raise RuntimeError(f"unmutated copy: pytest exit {code}: {tail}")
+    return {n for n, _, f in rows if f}
 
 
 # ------------------------------------------------------------------ one mutation
-def run_one(m, baseline, timeout, keep=False):
-    """Apply, rebuild and test one mutation; returns a result dict."""
+def run_one(m, timeout, failing=(), keep=False):
+    """Apply, rebuild and test one mutation (``failing``: tests left out because they
+    fail without any mutation); returns a result dict."""
     t0 = time.perf_counter()
     res = {"name": m.name, "package": m.package, "path": m.path, "bug": m.bug, "killer": None, "detail": ""}
     tmp = tempfile.mkdtemp(prefix=f"spehsa_mutate_{m.name}_")
@@ -213,7 +183,7 @@ def run_one(m, baseline, timeout, keep=False):
         if err:
             res.update(result=ERROR, detail=err)
             return res
-        files, drop, pins = selection(m.package, baseline)
+        files, drop, pins = selection(m.package, failing)
         code, rows, tail = pytest(where, ["-x"] + files + _deselect(drop), timeout, "physics")
         failed = [n for n, _, f in rows if f]
         res["tests_run"] = len(rows)
@@ -223,17 +193,14 @@ def run_one(m, baseline, timeout, keep=False):
         elif code == 1 and failed:
             res.update(result=KILLED, killer=failed[0])
         elif code == 0:
-            if pins:
-                pcode, prow, ptail = pytest(where, pins, timeout, "pins")
-                pfailed = [n for n, _, f in prow if f]
-                if pcode == 1 and pfailed:
-                    res.update(result=PIN_ONLY, killer=pfailed[0])
-                elif pcode in (0, 5):
-                    res.update(result=SURVIVED)
-                else:
-                    res.update(result=ERROR, detail=f"pins: pytest exit {pcode}: {ptail}")
-            else:
+            pcode, prow, ptail = pytest(where, ["-x"] + pins, timeout, "pins") if pins else (5, [], "")
+            pfailed = [n for n, _, f in prow if f]
+            if pcode == 1 and pfailed:
+                res.update(result=PIN_ONLY, killer=pfailed[0])
+            elif pcode in (0, 5):
                 res.update(result=SURVIVED)
+            else:
+                res.update(result=ERROR, detail=f"pins: pytest exit {pcode}: {ptail}")
         else:
             res.update(result=ERROR, detail=f"pytest exit {code}: {tail}")
         return res
@@ -246,6 +213,32 @@ def run_one(m, baseline, timeout, keep=False):
             res["scratch"] = tmp
         else:
             shutil.rmtree(tmp, ignore_errors=True)
+
+
+def run_all(muts, jobs, timeout, keep, log, rounds=3):
+    """Every mutation, then the confirmation of their killers on an unmutated copy; a
+    mutation whose killer fails unmutated runs again without it. Returns (results,
+    tests failing without any mutation)."""
+    results = {}
+    failing = set()
+    todo = list(muts)
+    for _ in range(rounds):
+        with concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool:
+            futs = {pool.submit(run_one, m, timeout, failing, keep): m for m in todo}
+            for fut in concurrent.futures.as_completed(futs):
+                r = results[futs[fut].name] = fut.result()
+                log(f"[{len(results)}/{len(muts)}] {r['name']}: {r['result']}"
+                    f"{' by ' + r['killer'] if r['killer'] else ''} ({r['seconds']:.0f} s)"
+                    + (f"\n    {r['detail']}" if r["detail"] else ""))
+        killers = {r["killer"] for r in results.values() if r["result"] in (KILLED, PIN_ONLY) and r["killer"]}
+        log(f"confirming {len(killers - failing)} killing tests on an unmutated copy ...")
+        bad = failing_unmutated(killers - failing, timeout)
+        if not bad:
+            break
+        log("failing without any mutation (left out, their mutations run again): " + ", ".join(sorted(bad)))
+        failing |= bad
+        todo = [m for m in muts if results[m.name]["killer"] in bad]
+    return [results[m.name] for m in muts], failing
 
 
 # ------------------------------------------------------------------ report
@@ -274,8 +267,6 @@ def make_parser():
                     help="run the mutations whose name contains NAME (repeatable)")
     ap.add_argument("--jobs", type=int, default=1, help="mutations run at a time (default 1)")
     ap.add_argument("--timeout", type=float, default=1800.0, help="seconds per build or pytest phase")
-    ap.add_argument("--reuse-baseline", action="store_true",
-                    help="reuse the kept baseline even if sources or tests changed since")
     ap.add_argument("--json", type=Path, help="also write the results to this JSON file")
     ap.add_argument("--keep", action="store_true", help="keep the scratch copies (their paths are in --json)")
     return ap
@@ -309,23 +300,13 @@ def main(argv=None):
         print(msg, flush=True)
 
     try:
-        baseline = run_baseline(sorted({m.package for m in muts}), args.timeout, log,
-                                args.reuse_baseline)
+        results, failing = run_all(muts, args.jobs, args.timeout, args.keep, log)
     except RuntimeError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    results = [None] * len(muts)
-    with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        futs = {pool.submit(run_one, m, baseline, args.timeout, args.keep): k for k, m in enumerate(muts)}
-        done = 0
-        for fut in concurrent.futures.as_completed(futs):
-            k = futs[fut]
-            r = results[k] = fut.result()
-            done += 1
-            log(f"[{done}/{len(muts)}] {r['name']}: {r['result']}"
-                f"{' by ' + r['killer'] if r['killer'] else ''} ({r['seconds']:.0f} s)"
-                + (f"\n    {r['detail']}" if r["detail"] else ""))
     print()
+    if failing:
+        print("tests that fail without any mutation (left out): " + ", ".join(sorted(failing)))
     print(table(results))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -86,8 +86,9 @@ def test_only_selects_by_name_and_refuses_an_unknown_name():
 
 
 def test_selection_leaves_out_stale_tests_and_runs_pins_apart():
-    files, drop, pins = run.selection("sp_ehsa", {"file_seconds": {"tests/test_bench.py": 1.0}, "failing": []})
-    assert files[-1] == "tests/test_bench.py"            # the costly file last
+    files, drop, pins = run.selection("sp_ehsa", ["tests/test_fmi.py::test_interface_contract"])
+    assert files == [f"tests/{f}" for f in TESTS["sp_ehsa"]]
+    assert "tests/test_fmi.py::test_interface_contract" in drop
     assert "tests/test_fmi.py::test_build_is_reproducible_and_fmus_are_fresh" in drop
     assert set(pins) <= set(drop) and "tests/test_bench.py::test_regenerate_reproduces_shipped_record" in pins
 
