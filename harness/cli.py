@@ -101,6 +101,10 @@ def main(argv=None):
                 kw["dest_dir"] = args.dest
             for path in build_all(**kw):
                 print(path)
+            from harness import native_build  # the C FMUs of the same models (docs/native.md)
+            for path in native_build.build_all(args.dest / "native" if args.dest else native_build.OUT,
+                                               [m for m in models if m in native_build.MODELS]):
+                print(path)
             if not args.dest:  # the system file embeds the FMUs: keep it in step
                 from harness import system
                 for path in system.write():

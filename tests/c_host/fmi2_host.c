@@ -43,7 +43,6 @@
  */
 #define _XOPEN_SOURCE 700   /* POSIX.1-2008 with XSI: dlopen, getline, getopt, realpath */
 
-#include <dlfcn.h>
 #include <errno.h>
 #include <limits.h>
 #include <stdarg.h>
@@ -54,6 +53,58 @@
 #include <unistd.h>
 
 #include "fmi2Functions.h"
+
+/* The same host builds for Windows (x86_64-w64-mingw32-gcc; tests/test_native_fmu.py
+ * runs it under wine): the few POSIX calls it uses, over the Win32 API. */
+#ifdef _WIN32
+#include <windows.h>
+#define BINARIES "/binaries/win64/"
+#define LIBRARY_SUFFIX ".dll"
+#define RTLD_NOW 0
+#define RTLD_LOCAL 0
+static void *dlopen(const char *path, int flags)
+{
+    (void)flags;
+    return (void *)LoadLibraryA(path);
+}
+static void *dlsym(void *lib, const char *name)
+{
+    FARPROC f = GetProcAddress((HMODULE)lib, name);
+    void *p;
+    memcpy(&p, &f, sizeof p);
+    return p;
+}
+static const char *dlerror(void) { return NULL; }
+static char *realpath(const char *path, char *resolved)
+{
+    (void)resolved;
+    return _fullpath(NULL, path, 0);
+}
+static ssize_t getline(char **line, size_t *cap, FILE *f)
+{
+    size_t n = 0;
+    int c;
+    while ((c = fgetc(f)) != EOF) {
+        if (n + 2 > *cap) {
+            *cap = *cap ? 2 * *cap : 256;
+            *line = realloc(*line, *cap);
+            if (*line == NULL)
+                return -1;
+        }
+        (*line)[n++] = (char)c;
+        if (c == '\n')
+            break;
+    }
+    if (n == 0)
+        return -1;
+    (*line)[n] = '\0';
+    return (ssize_t)n;
+}
+#else
+#include <dlfcn.h>
+#define BINARIES "/binaries/linux64/"
+#define LIBRARY_SUFFIX ".so"
+#endif
 
 enum { EXIT_USAGE = 1, EXIT_LOAD = 2, EXIT_FMI = 3 };
 
@@ -323,10 +374,10 @@ static void *symbol(void *lib, const char *name)
 
 static void *load_fmu(const char *dir, const char *id, struct fmi2_api *api)
 {
-    size_t len = strlen(dir) + strlen("/binaries/linux64/") + strlen(id) + strlen(".so") + 1;
+    size_t len = strlen(dir) + strlen(BINARIES) + strlen(id) + strlen(LIBRARY_SUFFIX) + 1;
     char *path = xrealloc(NULL, len);
     void *lib;
-    snprintf(path, len, "%s/binaries/linux64/%s.so", dir, id);
+    snprintf(path, len, "%s" BINARIES "%s" LIBRARY_SUFFIX, dir, id);
     lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (lib == NULL) {
         const char *err = dlerror();

@@ -1,0 +1,24 @@
+/* BatteryCircuit FMU: what the glue (native/src) needs to know of the model.
+ *
+ * ModelData is the whole simulation state, plain data (no pointers): the glue
+ * saves an FMU state as a struct copy of it. Its parameter and input fields are
+ * the ones variables.c (generated from fmu_src/BatteryCircuit.py) points at:
+ * the parameters at p.<name>, each input at <name>.
+ */
+#ifndef BATTERY_CONFIG_H
+#define BATTERY_CONFIG_H
+
+#include "circuit.h"
+#include "variables.h"
+
+#define MODEL_IDENTIFIER BatteryCircuit
+
+typedef struct {
+    BatteryParams p;      /* the parameters as set (fmu_src/battery/params.py TABLE) */
+    double i_in;          /* input: current from the bridge rectifier [A] */
+    int started;          /* the physics exists (Python: self.physics is not None) */
+    int warned_h_couple;  /* the coupling warning was logged (Python: warn_once "h_couple") */
+    Circuit c;            /* the physics (native/battery/circuit.h) */
+} ModelData;
+
+#endif /* BATTERY_CONFIG_H */

@@ -1,0 +1,596 @@
+/* The FMI-version-neutral glue: see instance.h. The rules are the Python FMUs'
+ * (fmu_src/fmi/slave.py, fmu_src/fmi/table.py; docs/hosts.md "Error rules"), with
+ * the Reference-FMUs' way of reporting them: every refusal is an Error status
+ * with a log line naming the variable, its value and the allowed range, logged
+ * whatever the host's debug logging; the instance stays usable (a refused call
+ * changes nothing), and freeInstance is always safe.
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "instance.h"
+#include "guid.h"
+
+#if !defined(MODEL_GUID)
+#error guid.h must define MODEL_GUID (written by harness/native_build.py)
+#endif
+
+#define xstr(s) str(s)
+#define str(s) #s
+#define MODEL_NAME xstr(MODEL_IDENTIFIER)
+
+/* ------------------------------------------------------------------ log */
+
+void logMessage(ModelInstance *comp, Status status, const char *fmt, ...)
+{
+    char text[MODEL_MSG_MAX];
+    const char *category;
+    va_list ap;
+
+    if (comp == NULL || comp->log == NULL)
+        return;
+    if (status == OK && !comp->logEvents)
+        return;
+    va_start(ap, fmt);
+    vsnprintf(text, sizeof text, fmt, ap);
+    va_end(ap);
+    category = status >= Error ? "logStatusError" : status == Warning ? "logStatusWarning" : "logEvents";
+    comp->log(comp, status, category, text);
+}
+
+const char *pyRepr(double x, char *buf, size_t size)
+{
+    /* CPython's float_repr: the shortest digits that read back as x; fixed
+     * notation when the decimal exponent e is in -4 <= e < 16 (with ".0" when
+     * there is no fraction), else d.ddde+XX */
+    char tmp[40], digits[24];
+    int prec, exp10, nd = 0, neg;
+    const char *p;
+
+    if (isnan(x)) {
+        snprintf(buf, size, "nan");
+        return buf;
+    }
+    if (isinf(x)) {
+        snprintf(buf, size, x > 0 ? "inf" : "-inf");
+        return buf;
+    }
+    if (x == 0.0) {
+        snprintf(buf, size, signbit(x) ? "-0.0" : "0.0");
+        return buf;
+    }
+    for (prec = 1; prec <= 17; prec++) {
+        snprintf(tmp, sizeof tmp, "%.*e", prec - 1, x);
+        if (strtod(tmp, NULL) == x)
+            break;
+    }
+    neg = tmp[0] == '-';
+    for (p = tmp + neg; *p && *p != 'e'; p++)
+        if (*p >= '0' && *p <= '9')
+            digits[nd++] = *p;
+    while (nd > 1 && digits[nd - 1] == '0')
+        nd--;
+    digits[nd] = '\0';
+    exp10 = atoi(p + 1);
+    if (exp10 >= -4 && exp10 < 16) {
+        char out[48];
+        int k = 0, i;
+        if (neg)
+            out[k++] = '-';
+        if (exp10 < 0) {
+            out[k++] = '0';
+            out[k++] = '.';
+            for (i = 0; i < -exp10 - 1; i++)
+                out[k++] = '0';
+            for (i = 0; i < nd; i++)
+                out[k++] = digits[i];
+        } else {
+            for (i = 0; i <= exp10; i++)
+                out[k++] = i < nd ? digits[i] : '0';
+            out[k++] = '.';
+            if (nd > exp10 + 1)
+                for (i = exp10 + 1; i < nd; i++)
+                    out[k++] = digits[i];
+            else
+                out[k++] = '0';
+        }
+        out[k] = '\0';
+        snprintf(buf, size, "%s", out);
+    } else {
+        snprintf(buf, size, "%s%c%s%s%se%c%02d", neg ? "-" : "", digits[0], nd > 1 ? "." : "",
+                 nd > 1 ? digits + 1 : "", "", exp10 < 0 ? '-' : '+', exp10 < 0 ? -exp10 : exp10);
+    }
+    return buf;
+}
+
+/* ------------------------------------------------------------- variables */
+
+const VariableInfo *findVariable(unsigned vr)
+{
+    return vr < modelVariableCount ? &modelVariables[vr] : NULL;
+}
+
+static double *realAt(ModelInstance *comp, const VariableInfo *v)
+{
+    return (double *)((char *)&comp->modelData + v->offset);
+}
+
+static int *intAt(ModelInstance *comp, const VariableInfo *v)
+{
+    return (int *)((char *)&comp->modelData + v->offset);
+}
+
+static const char *causalityName(VariableCausality c)
+{
+    switch (c) {
+    case CAUSALITY_PARAMETER: return "parameter";
+    case CAUSALITY_INPUT: return "input";
+    case CAUSALITY_OUTPUT: return "output";
+    default: return "calculated parameter";
+    }
+}
+
+/* the variable vr for a set or get of kind (asEnumeration: FMI 3.0 Enumeration
+ * access); NULL after logging why */
+static const VariableInfo *lookup(ModelInstance *comp, const char *f, unsigned vr, VariableKind kind,
+                                  int asEnumeration)
+{
+    const VariableInfo *v = findVariable(vr);
+    const char *want = kind == KIND_REAL ? "Real" : "Integer";
+    if (v == NULL) {
+        logMessage(comp, Error, "%s: no variable has value reference %u (%s has 0..%u)", f, vr, MODEL_NAME,
+                   (unsigned)modelVariableCount - 1);
+        return NULL;
+    }
+    if (v->kind != kind) {
+        logMessage(comp, Error, "%s: variable %s (value reference %u) is %s, not %s", f, v->name, vr,
+                   v->kind == KIND_REAL ? "a Real" : "an Integer", want);
+        return NULL;
+    }
+    if (comp->fmiVersion == 3 && kind == KIND_INTEGER && v->enumeration != asEnumeration) {
+        logMessage(comp, Error, "%s: variable %s (value reference %u) is %s: use fmi3%sInt%s", f, v->name, vr,
+                   v->enumeration ? "an Enumeration" : "an Int32", f[0] == 's' ? "Set" : "Get",
+                   v->enumeration ? "64" : "32");
+        return NULL;
+    }
+    return v;
+}
+
+static Status settable(ModelInstance *comp, const char *f, const VariableInfo *v, unsigned vr)
+{
+    if (v->causality == CAUSALITY_OUTPUT || v->causality == CAUSALITY_CALCULATED) {
+        logMessage(comp, Error, "%s: variable %s (value reference %u) is an %s: it cannot be set", f, v->name,
+                   vr, causalityName(v->causality));
+        return Error;
+    }
+    if (v->causality == CAUSALITY_PARAMETER && !(comp->state & (Instantiated | InitializationMode))) {
+        logMessage(comp, Error, "%s: parameter %s (value reference %u) is fixed: it can be set only before"
+                   " the end of initialisation", f, v->name, vr);
+        return Error;
+    }
+    return OK;
+}
+
+Status setReal(ModelInstance *comp, unsigned vr, double value)
+{
+    const VariableInfo *v = lookup(comp, "set", vr, KIND_REAL, 0);
+    if (v == NULL || settable(comp, "set", v, vr) != OK)
+        return Error;
+    *realAt(comp, v) = value;
+    return OK;
+}
+
+Status setInteger(ModelInstance *comp, unsigned vr, long long value, int asEnumeration)
+{
+    const VariableInfo *v = lookup(comp, "set", vr, KIND_INTEGER, asEnumeration);
+    if (v == NULL || settable(comp, "set", v, vr) != OK)
+        return Error;
+    if (value < -2147483647LL - 1 || value > 2147483647LL) {
+        logMessage(comp, Error, "set: %s = %lld is out of range: must be an Int32", v->name, value);
+        return Error;
+    }
+    *intAt(comp, v) = (int)value;
+    return OK;
+}
+
+Status getReal(ModelInstance *comp, unsigned vr, double *value)
+{
+    char msg[MODEL_MSG_MAX];
+    const VariableInfo *v;
+#ifdef TIME_VALUE_REFERENCE
+    if (comp->fmiVersion == 3 && vr == TIME_VALUE_REFERENCE) {
+        *value = comp->time;
+        return OK;
+    }
+#endif
+    v = lookup(comp, "get", vr, KIND_REAL, 0);
+    if (v == NULL)
+        return Error;
+    if (v->offset >= 0) {
+        *value = *realAt(comp, v);
+        return OK;
+    }
+    msg[0] = '\0';
+    if (getOutputReal(comp, vr, value, msg, sizeof msg) != OK) {
+        logMessage(comp, Error, "get %s: %s", v->name, msg);
+        return Error;
+    }
+    return OK;
+}
+
+Status getInteger(ModelInstance *comp, unsigned vr, int *value, int asEnumeration)
+{
+    char msg[MODEL_MSG_MAX];
+    const VariableInfo *v = lookup(comp, "get", vr, KIND_INTEGER, asEnumeration);
+    if (v == NULL)
+        return Error;
+    if (v->offset >= 0) {
+        *value = *intAt(comp, v);
+        return OK;
+    }
+    msg[0] = '\0';
+    if (getOutputInteger(comp, vr, value, msg, sizeof msg) != OK) {
+        logMessage(comp, Error, "get %s: %s", v->name, msg);
+        return Error;
+    }
+    return OK;
+}
+
+/* ------------------------------------------------------------ lifecycle */
+
+static const char *stateName(ModelState s)
+{
+    switch (s) {
+    case StartAndEnd: return "start and end";
+    case Instantiated: return "instantiated";
+    case InitializationMode: return "initialization mode";
+    case StepMode: return "step mode";
+    default: return "terminated";
+    }
+}
+
+int allowedIn(ModelInstance *comp, const char *f, int mask)
+{
+    if (comp->state & mask)
+        return 1;
+    logMessage(comp, Error, "%s must not be called in %s", f, stateName(comp->state));
+    return 0;
+}
+
+ModelInstance *createInstance(const char *instanceName, const char *token, int fmiVersion,
+                              void *hostEnvironment, void (*hostLogger)(void), LogFunction log,
+                              int loggingOn)
+{
+    ModelInstance tmp, *comp;
+    const char *name = instanceName ? instanceName : "";
+
+    memset(&tmp, 0, sizeof tmp);
+    tmp.instanceName = (char *)name;
+    tmp.hostEnvironment = hostEnvironment;
+    tmp.hostLogger = hostLogger;
+    tmp.log = log;
+    tmp.fmiVersion = fmiVersion;
+    if (token == NULL || strcmp(token, MODEL_GUID) != 0) {
+        logMessage(&tmp, Error, "instantiate: the GUID / instantiation token %s is not this FMU's %s (%s): the"
+                   " host read another model description", token ? token : "(null)", MODEL_GUID, MODEL_NAME);
+        return NULL;
+    }
+    comp = (ModelInstance *)calloc(1, sizeof *comp);
+    if (comp != NULL)
+        comp->instanceName = (char *)malloc(strlen(name) + 1);
+    if (comp == NULL || comp->instanceName == NULL) {
+        logMessage(&tmp, Error, "instantiate: out of memory (%lu bytes)", (unsigned long)sizeof *comp);
+        free(comp);
+        return NULL;
+    }
+    strcpy(comp->instanceName, name);
+    comp->hostEnvironment = hostEnvironment;
+    comp->hostLogger = hostLogger;
+    comp->log = log;
+    comp->logEvents = loggingOn != 0;
+    comp->fmiVersion = fmiVersion;
+    comp->state = Instantiated;
+    setStartValues(comp);
+    return comp;
+}
+
+void freeInstance(ModelInstance *comp)
+{
+    if (comp == NULL)
+        return;
+    free(comp->instanceName);
+    free(comp);
+}
+
+Status resetInstance(ModelInstance *comp)
+{
+    memset(&comp->modelData, 0, sizeof comp->modelData);
+    comp->state = Instantiated;
+    comp->startTime = 0.0;
+    comp->time = 0.0;
+    setStartValues(comp);
+    return OK;
+}
+
+Status enterInitialization(ModelInstance *comp, double startTime)
+{
+    comp->startTime = startTime;
+    comp->time = startTime;
+    comp->state = InitializationMode;
+    return OK;
+}
+
+/* Param.check (fmu_src/fmi/table.py) of one parameter: the reason into buf, or 0 */
+static int checkParameter(ModelInstance *comp, const VariableInfo *v, char *buf, size_t size)
+{
+    char val[40], unit[40];
+    double x;
+    const char *op;
+
+    if (v->kind == KIND_INTEGER) {
+        x = (double)*intAt(comp, v);
+        snprintf(val, sizeof val, "%d", *intAt(comp, v));
+    } else {
+        x = *realAt(comp, v);
+        pyRepr(x, val, sizeof val);
+        if (!isfinite(x))
+            return snprintf(buf, size, "%s = %s is not a finite number", v->name, val);
+    }
+    snprintf(unit, sizeof unit, "%s%s", strcmp(v->unit, "1") == 0 ? "" : " ",
+             strcmp(v->unit, "1") == 0 ? "" : v->unit);
+    if (x < v->lo || (v->lo_open && x == v->lo)) {
+        op = v->lo_open ? ">" : ">=";
+        return snprintf(buf, size, "%s = %s%s is out of range: must be %s %g", v->name, val, unit, op, v->lo);
+    }
+    if (x > v->hi || (v->hi_open && x == v->hi)) {
+        op = v->hi_open ? "<" : "<=";
+        return snprintf(buf, size, "%s = %s%s is out of range: must be %s %g", v->name, val, unit, op, v->hi);
+    }
+    return 0;
+}
+
+Status exitInitialization(ModelInstance *comp)
+{
+    char msg[MODEL_MSG_MAX], one[512];
+    size_t i, used = 0;
+
+    msg[0] = '\0';
+    for (i = 0; i < modelVariableCount; i++) {
+        const VariableInfo *v = &modelVariables[i];
+        if (v->causality != CAUSALITY_PARAMETER || !checkParameter(comp, v, one, sizeof one))
+            continue;
+        used += (size_t)snprintf(msg + used, used < sizeof msg ? sizeof msg - used : 0, "%s%s",
+                                 used ? "; " : "", one);
+        if (used >= sizeof msg)
+            used = sizeof msg - 1;
+    }
+    if (used == 0 && checkParameters(comp, msg, sizeof msg) != OK)
+        used = strlen(msg);
+    if (used > 0) {
+        logMessage(comp, Error, "parameters refused: %s", msg);
+        return Error;
+    }
+    if (checkInputs(comp, msg, sizeof msg) != OK) {
+        logMessage(comp, Error, "%s", msg);
+        return Error;
+    }
+    if (startModel(comp, msg, sizeof msg) != OK) {
+        logMessage(comp, Error, "%s", msg);
+        return Error;
+    }
+    comp->state = StepMode;
+    return OK;
+}
+
+/* log each '\n'-separated text of msg at status */
+static void logLines(ModelInstance *comp, Status status, char *msg)
+{
+    char *line = msg, *nl;
+    while (*line) {
+        nl = strchr(line, '\n');
+        if (nl)
+            *nl = '\0';
+        logMessage(comp, status, "%s", line);
+        if (!nl)
+            break;
+        line = nl + 1;
+    }
+}
+
+Status doStep(ModelInstance *comp, double t, double h)
+{
+    char msg[MODEL_MSG_MAX], val[40];
+    Status s;
+
+    if (!(h > 0.0 && isfinite(h))) {
+        logMessage(comp, Error, "communication step size = %s s refused: must be finite and > 0",
+                   pyRepr(h, val, sizeof val));
+        return Error;
+    }
+    msg[0] = '\0';
+    if (checkInputs(comp, msg, sizeof msg) != OK) {
+        logMessage(comp, Error, "doStep at t = %g s refused: %s", t, msg);
+        return Error;
+    }
+    msg[0] = '\0';
+    s = doModelStep(comp, t, h, msg, sizeof msg);
+    if (s == Error) {
+        logMessage(comp, Error, "doStep at t = %g s failed: %s", t, msg);
+        return Error;
+    }
+    if (s == Warning)
+        logLines(comp, Warning, msg);
+    comp->time = t + h;
+    return OK;
+}
+
+/* ------------------------------------------------------------ FMU state */
+
+/* what an FMU state holds: the instance's place and the whole ModelData */
+typedef struct {
+    int state;
+    double startTime;
+    double time;
+    ModelData modelData;
+} SavedState;
+
+/* serialised: a header naming the format, the model and its GUID, then the
+ * SavedState bytes and their FNV-1a checksum. Readable only by the same build
+ * of the same FMU (the struct's layout is the binary's). */
+#define STATE_MAGIC "SPEHSA-STATE"
+#define STATE_FORMAT 1u
+enum { H_MAGIC = 0, H_FORMAT = 16, H_PAYLOAD = 20, H_MODEL = 28, H_GUID = 92, H_CHECK = 156, HEADER_SIZE = 164 };
+
+static uint64_t fnv1a(const unsigned char *p, size_t n)
+{
+    uint64_t h = 1469598103934665603ULL;
+    size_t i;
+    for (i = 0; i < n; i++) {
+        h ^= p[i];
+        h *= 1099511628211ULL;
+    }
+    return h;
+}
+
+Status getState(ModelInstance *comp, void **state)
+{
+    SavedState *s = *state ? (SavedState *)*state : (SavedState *)malloc(sizeof *s);
+    if (s == NULL) {
+        logMessage(comp, Error, "getFMUState: out of memory (%lu bytes)", (unsigned long)sizeof *s);
+        return Error;
+    }
+    memset(s, 0, sizeof *s);   /* padding too, so serialised states compare */
+    s->state = (int)comp->state;
+    s->startTime = comp->startTime;
+    s->time = comp->time;
+    memcpy(&s->modelData, &comp->modelData, sizeof s->modelData);
+    *state = s;
+    return OK;
+}
+
+Status setState(ModelInstance *comp, const void *state)
+{
+    const SavedState *s = (const SavedState *)state;
+    if (s == NULL) {
+        logMessage(comp, Error, "setFMUState: the FMU state is NULL");
+        return Error;
+    }
+    comp->state = (ModelState)s->state;
+    comp->startTime = s->startTime;
+    comp->time = s->time;
+    memcpy(&comp->modelData, &s->modelData, sizeof comp->modelData);
+    return OK;
+}
+
+Status freeState(ModelInstance *comp, void **state)
+{
+    (void)comp;
+    if (state != NULL) {
+        free(*state);
+        *state = NULL;
+    }
+    return OK;
+}
+
+size_t serializedStateSize(void)
+{
+    return HEADER_SIZE + sizeof(SavedState);
+}
+
+static void put64(unsigned char *p, uint64_t x)
+{
+    int i;
+    for (i = 0; i < 8; i++)
+        p[i] = (unsigned char)(x >> (8 * i));
+}
+
+static uint64_t get64(const unsigned char *p)
+{
+    uint64_t x = 0;
+    int i;
+    for (i = 7; i >= 0; i--)
+        x = (x << 8) | p[i];
+    return x;
+}
+
+Status serializeState(ModelInstance *comp, const void *state, unsigned char *out, size_t size)
+{
+    if (state == NULL || out == NULL) {
+        logMessage(comp, Error, "serializeFMUState: the FMU state or the buffer is NULL");
+        return Error;
+    }
+    if (size < serializedStateSize()) {
+        logMessage(comp, Error, "serializeFMUState: the buffer holds %lu bytes, the state needs %lu",
+                   (unsigned long)size, (unsigned long)serializedStateSize());
+        return Error;
+    }
+    memset(out, 0, HEADER_SIZE);
+    memcpy(out + H_MAGIC, STATE_MAGIC, sizeof STATE_MAGIC - 1);
+    out[H_FORMAT] = (unsigned char)STATE_FORMAT;
+    put64(out + H_PAYLOAD, sizeof(SavedState));
+    strncpy((char *)out + H_MODEL, MODEL_NAME, H_GUID - H_MODEL - 1);
+    strncpy((char *)out + H_GUID, MODEL_GUID, H_CHECK - H_GUID - 1);
+    memcpy(out + HEADER_SIZE, state, sizeof(SavedState));
+    put64(out + H_CHECK, fnv1a(out + HEADER_SIZE, sizeof(SavedState)));
+    return OK;
+}
+
+Status deserializeState(ModelInstance *comp, const unsigned char *in, size_t size, void **state)
+{
+    SavedState s;
+    const char *f = "deserializeFMUState: state refused";
+    char model[H_GUID - H_MODEL], guid[H_CHECK - H_GUID];
+
+    if (in == NULL || state == NULL) {
+        logMessage(comp, Error, "%s: the buffer or the state pointer is NULL", f);
+        return Error;
+    }
+    if (size < HEADER_SIZE || memcmp(in + H_MAGIC, STATE_MAGIC, sizeof STATE_MAGIC - 1) != 0) {
+        logMessage(comp, Error, "%s: %lu bytes that are not a serialised state of these FMUs (no %s header)",
+                   f, (unsigned long)size, STATE_MAGIC);
+        return Error;
+    }
+    memcpy(model, in + H_MODEL, sizeof model);
+    model[sizeof model - 1] = '\0';
+    memcpy(guid, in + H_GUID, sizeof guid);
+    guid[sizeof guid - 1] = '\0';
+    if (in[H_FORMAT] != STATE_FORMAT) {
+        logMessage(comp, Error, "%s: format version %u, this FMU reads version %u", f, in[H_FORMAT],
+                   STATE_FORMAT);
+        return Error;
+    }
+    if (strcmp(model, MODEL_NAME) != 0) {
+        logMessage(comp, Error, "%s: it is a state of model %s, this FMU is %s", f, model, MODEL_NAME);
+        return Error;
+    }
+    if (strcmp(guid, MODEL_GUID) != 0) {
+        logMessage(comp, Error, "%s: it was saved by the FMU of GUID %s, this FMU is %s (another build or"
+                   " FMI version)", f, guid, MODEL_GUID);
+        return Error;
+    }
+    if (get64(in + H_PAYLOAD) != sizeof s || size != serializedStateSize()) {
+        logMessage(comp, Error, "%s: %lu bytes, a state of this FMU has %lu", f, (unsigned long)size,
+                   (unsigned long)serializedStateSize());
+        return Error;
+    }
+    if (get64(in + H_CHECK) != fnv1a(in + HEADER_SIZE, sizeof s)) {
+        logMessage(comp, Error, "%s: the checksum does not match (the bytes were changed)", f);
+        return Error;
+    }
+    memcpy(&s, in + HEADER_SIZE, sizeof s);
+    if (s.state != Instantiated && s.state != InitializationMode && s.state != StepMode
+        && s.state != Terminated) {
+        logMessage(comp, Error, "%s: it holds no valid instance state (%d)", f, s.state);
+        return Error;
+    }
+    if (*state == NULL && (*state = malloc(sizeof s)) == NULL) {
+        logMessage(comp, Error, "%s: out of memory (%lu bytes)", f, (unsigned long)sizeof s);
+        return Error;
+    }
+    memcpy(*state, &s, sizeof s);
+    return OK;
+}
