@@ -1,0 +1,654 @@
+"""The native FMUs (fmus/native/fmi2|fmi3, built from native/ by harness/native_build.py)
+against the Python FMUs and against what a user of a C FMU expects.
+
+- the model descriptions agree with the Python FMU's variable by variable, and the C
+  tables are generated from the same source (fresh);
+- the same input sequences through the Python FMU and the native FMI 2.0 and 3.0 FMUs
+  in FMPy give the same outputs: the C mirrors the Python operation for operation and
+  uses the same libm, so the claim is bit-identity (tolerance 0, every output, every
+  step), and each case asserts it reached the regime it is named for;
+- the error rules: a bad parameter or input is refused with fmi2Error / fmi3Error and
+  one log line naming the variable, the value (as Python's repr writes it) and the
+  allowed range, worded as the Python slave's, logged with debug logging off; the
+  instance stays usable; the FMU state round trip is bit-exact and a foreign or
+  damaged serialised state is refused; instances are independent;
+- no Python: the x86_64 Linux binary needs libc and libm only, nothing above GLIBC
+  2.17, and a plain C host runs it with no preload; the Windows DLL run by a Windows
+  build of the same C host under wine gives the Linux numbers; the aarch64 Linux and
+  macOS binaries are shared libraries of their architecture exporting every FMI
+  function (symbol tables parsed here); a binary built from the FMU's own sources/
+  gives the same numbers; the committed FMUs are what the sources build.
+"""
+
+import ctypes
+import math
+import os
+import re
+import shutil
+import struct
+import subprocess
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.fmi3 import FMU3Slave
+from fmpy.validation import validate_fmu
+
+from fmu_src.BatteryCircuit import BatteryCircuit
+from fmu_src.battery.params import BY_NAME as BATTERY_PARAMS
+from fmu_src.battery.params import DEFAULTS as BATTERY_DEFAULTS
+from fmu_src.battery.params import cross_check as battery_cross_check
+from harness import native_build
+
+from conftest import FMUS, ROOT
+
+NATIVE = FMUS / "native"
+MODELS = sorted(native_build.MODELS)
+FMI_HEADERS = native_build.fmi_headers()
+
+
+def native_fmu(model, fmi):
+    path = NATIVE / f"fmi{fmi}" / f"{model}.fmu"
+    assert path.exists(), f"{path} is missing: run `python -m harness build --model {model}`"
+    return path
+
+
+# ------------------------------------------------------------------ tables, descriptions
+
+@pytest.mark.parametrize("model", MODELS)
+def test_c_tables_are_generated_from_the_slave_tables(model):
+    assert native_build.tables_fresh(model), (
+        f"native/{native_build.MODELS[model][0][0]}/variables.h/.c are stale: run `python -m harness build`")
+
+
+def _python_variables(path):
+    """name -> (vr, causality, variability, type, unit, start, min, max, description) of
+    an FMI 2.0 description; types as FMI 2.0 names them."""
+    root = ET.fromstring(zipfile.ZipFile(path).read("modelDescription.xml"))
+    out = {}
+    for sv in root.iter("ScalarVariable"):
+        t = sv[0]
+        out[sv.get("name")] = (int(sv.get("valueReference")), sv.get("causality"), sv.get("variability"),
+                               t.tag, t.get("unit"), t.get("start"), t.get("min"), t.get("max"),
+                               sv.get("description"))
+    return out
+
+
+def _fmi3_variables(path):
+    root = ET.fromstring(zipfile.ZipFile(path).read("modelDescription.xml"))
+    kind = {"Float64": "Real", "Int32": "Integer", "Enumeration": "Integer"}
+    out = {}
+    for v in root.find("ModelVariables"):
+        if v.get("causality") == "independent":
+            continue
+        out[v.get("name")] = (int(v.get("valueReference")), v.get("causality"), v.get("variability"),
+                              kind[v.tag], v.get("unit"), v.get("start"), v.get("min"), v.get("max"),
+                              v.get("description"))
+    return out
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+@pytest.mark.parametrize("model", MODELS)
+def test_model_description_matches_the_python_fmu(model, fmi):
+    """Variable by variable: name, value reference, causality, variability, type, unit,
+    start, min/max, description (FMI 3.0: Float64 = Real, Int32/Enumeration = Integer)."""
+    ours = (_python_variables if fmi == 2 else _fmi3_variables)(native_fmu(model, fmi))
+    theirs = _python_variables(FMUS / f"{model}.fmu")
+    assert list(ours) == list(theirs)
+    for name in theirs:
+        assert ours[name] == theirs[name], name
+    n_params = sum(1 for v in theirs.values() if v[1] == "parameter")
+    assert n_params == len(native_build.slave_class(model).TABLE)
+
+
+# ------------------------------------------------------------------ equality with Python
+
+def _battery_cases():
+    """name -> (start values, i_in(t), steps, h, check on the Python result)"""
+    sine = lambda mean, amp, f: (lambda t: mean + amp * np.sin(2 * np.pi * f * t))  # noqa: E731
+    return {
+        "charging at 5 A": ({}, sine(5.0, 3.0, 2.0), 1500, 1e-3,
+                            lambda r: r["soc"][-1] > BATTERY_DEFAULTS["soc0"] and r["cutoffs"].max() == 0),
+        "charging at 20 A": ({"soc0": 0.9}, sine(20.0, 10.0, 3.0), 1500, 1e-3,
+                             lambda r: r["i_batt"].max() > 25.0 and r["cutoffs"].max() == 0),
+        "cut-off, dump latched": ({"soc0": 0.999}, sine(30.0, 20.0, 2.0), 2000, 1e-3,
+                                  lambda r: r["cutoffs"].max() == 1 and r["i_dump"].max() > 10.0
+                                  and r["charge_open"].max() == 1),
+        "cut-off, fixed dump setpoint": ({"soc0": 0.999, "dump_latch": 0}, sine(30.0, 20.0, 2.0), 2000, 1e-3,
+                                         lambda r: r["cutoffs"].max() == 1 and r["i_dump"].max() > 10.0
+                                         and np.all(r["v_set"] == BATTERY_DEFAULTS["V_dump"])),
+        "aux load reconnecting": ({"soc0": 0.03, "P_aux_nom": 200.0, "Q_nom": 0.2},
+                                  lambda t: 40.0 * (t > 1.0), 3000, 1e-3,
+                                  lambda r: r["aux_on"][0] == 0 and r["aux_on"][-1] == 1),
+        "no input, 10 ms steps (coupling warning)": ({}, lambda t: 0.0 * t, 300, 1e-2,
+                                                     lambda r: abs(r["E_in"][-1]) == 0.0),
+    }
+
+
+def _simulate(path, start, i_fn, n, h, outputs):
+    t = np.arange(n + 1) * h
+    sig = np.array(list(zip(t, i_fn(t))), dtype=[("time", float), ("i_in", float)])
+    return simulate_fmu(str(path), stop_time=n * h, output_interval=h, input=sig, output=outputs,
+                        start_values=start)
+
+
+def _outputs(model):
+    return [v.name for v in native_build.slave_class(model).VARIABLES if v.causality == "output"]
+
+
+def max_rel_diff(a, b):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    scale = np.maximum(np.maximum(np.abs(a), np.abs(b)), 1e-300)
+    return float(np.max(np.abs(a - b) / scale))
+
+
+@pytest.mark.parametrize("case", list(_battery_cases()))
+def test_battery_equals_the_python_fmu(case):
+    """Both FMI versions against the Python FMU, every output at every step: equal to
+    the last bit (the tolerance the brief allows is 1e-9; none is needed)."""
+    start, i_fn, n, h, check = _battery_cases()[case]
+    outs = _outputs("BatteryCircuit")
+    ref = _simulate(FMUS / "BatteryCircuit.fmu", start, i_fn, n, h, outs)
+    assert check(ref), f"{case}: the Python FMU did not reach the regime the case is named for"
+    for fmi in (2, 3):
+        got = _simulate(native_fmu("BatteryCircuit", fmi), start, i_fn, n, h, outs)
+        assert len(got) == len(ref)
+        for name in outs:
+            assert max_rel_diff(got[name], ref[name]) == 0.0, (case, fmi, name)
+
+
+# ------------------------------------------------------------------ a small FMPy host
+
+class Host:
+    """One native FMU instance through FMPy's low-level API, with its log captured."""
+
+    def __init__(self, model, fmi, logging_on=False, guid=None, name="native"):
+        self.fmi = fmi
+        self.path = native_fmu(model, fmi)
+        self.md = read_model_description(str(self.path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.kind = {v.name: v.type for v in self.md.modelVariables}
+        self.dir = extract(str(self.path))
+        self.log = []
+        cls = FMU2Slave if fmi == 2 else FMU3Slave
+        self.fmu = cls(guid=guid or self.md.guid, unzipDirectory=self.dir,
+                       modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        if fmi == 2:
+            self._cb = fmi2CallbackFunctions()
+            self._cb.logger = fmi2CallbackLoggerTYPE(self._log2)
+            self.fmu.instantiate(callbacks=self._cb, loggingOn=logging_on)
+        else:
+            self.fmu.instantiate(loggingOn=logging_on, logMessage=self._log3)
+
+    def _log2(self, env, instance, status, category, message):
+        self.log.append((status, message.decode()))
+
+    def _log3(self, env, status, category, message):
+        self.log.append((status, message.decode()))
+
+    def messages(self, status=3):
+        return [m for s, m in self.log if s == status]
+
+    def set(self, **values):
+        for name, x in values.items():
+            vr = [self.vr[name]]
+            kind = self.kind[name]
+            if kind in ("Real", "Float64"):
+                (self.fmu.setReal if self.fmi == 2 else self.fmu.setFloat64)(vr, [x])
+            elif kind == "Enumeration":
+                self.fmu.setInt64(vr, [x])
+            else:
+                (self.fmu.setInteger if self.fmi == 2 else self.fmu.setInt32)(vr, [x])
+
+    def get(self, name):
+        vr = [self.vr[name]]
+        kind = self.kind[name]
+        if kind in ("Real", "Float64"):
+            return (self.fmu.getReal if self.fmi == 2 else self.fmu.getFloat64)(vr)[0]
+        if kind == "Enumeration":
+            return self.fmu.getInt64(vr)[0]
+        return (self.fmu.getInteger if self.fmi == 2 else self.fmu.getInt32)(vr)[0]
+
+    def init(self, **values):
+        if self.fmi == 2:
+            self.fmu.setupExperiment(startTime=0.0)
+            self.fmu.enterInitializationMode()
+        else:
+            self.fmu.enterInitializationMode(startTime=0.0)
+        self.set(**values)
+        self.fmu.exitInitializationMode()
+
+    def step(self, t, h):
+        return self.fmu.doStep(t, h)
+
+    def free(self):
+        self.fmu.freeInstance()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def _status(exc):
+    return exc.value.status
+
+
+@pytest.fixture(params=[2, 3], ids=["fmi2", "fmi3"])
+def fmi(request):
+    return request.param
+
+
+def test_parameter_out_of_range_is_an_error_naming_it(fmi):
+    """Logging off; every out-of-range parameter named, as Param.check words it; then
+    the instance is reset, set right and runs; freeInstance after all of it."""
+    h = Host("BatteryCircuit", fmi, logging_on=False)
+    if fmi == 2:
+        h.fmu.setupExperiment(startTime=0.0)
+        h.fmu.enterInitializationMode()
+    else:
+        h.fmu.enterInitializationMode(startTime=0.0)
+    h.set(C_bus=0.0, soc0=1.5, h_int=float("nan"))
+    with pytest.raises(FMICallException) as e:
+        h.fmu.exitInitializationMode()
+    assert _status(e) == 3
+    expected = "parameters refused: " + "; ".join(
+        [BATTERY_PARAMS["C_bus"].check(0.0), BATTERY_PARAMS["soc0"].check(1.5),
+         BATTERY_PARAMS["h_int"].check(float("nan"))])
+    assert h.messages() == [expected]
+    assert "C_bus = 0.0 F is out of range: must be > 0" in expected
+    h.fmu.reset()
+    h.init(C_bus=0.05)
+    h.set(i_in=1.0)
+    h.step(0.0, 1e-3)
+    assert h.get("v_bus") > 12.0
+    h.free()
+
+
+def test_cross_check_and_enumeration_range(fmi):
+    h = Host("BatteryCircuit", fmi)
+    bad = dict(BATTERY_DEFAULTS, V_rec=14.5)
+    with pytest.raises(FMICallException):
+        h.init(V_rec=14.5, dump_latch=2)
+    # the range checks come first; the cross checks only when every value is in range
+    assert h.messages() == ["parameters refused: " + BATTERY_PARAMS["dump_latch"].check(2)]
+    h.fmu.reset()
+    h.log.clear()
+    with pytest.raises(FMICallException):
+        h.init(V_rec=14.5)
+    assert h.messages() == ["parameters refused: " + "; ".join(battery_cross_check(bad))]
+    h.free()
+
+
+def _python_input_reason(i_in):
+    return BatteryCircuit.check_inputs(type("S", (), {"i_in": i_in})())
+
+
+@pytest.mark.parametrize("value", [-1.0, -0.1, -1e-05, -1e-300, -5e-324, -123456789.125, -1e16,
+                                   -1234567890123456.7, -2.5e22, float("-inf"), float("nan")])
+def test_bad_input_is_an_error_worded_as_python(value):
+    """The message names the value as Python's repr does (the glue's pyRepr), at doStep
+    (as the Python slave checks), status Error, and the step is not taken."""
+    for fmi in (2, 3):
+        h = Host("BatteryCircuit", fmi)
+        h.init()
+        h.set(i_in=2.0)
+        h.step(0.0, 1e-3)
+        v = h.get("v_bus")
+        h.set(i_in=value)
+        with pytest.raises(FMICallException) as e:
+            h.step(1e-3, 1e-3)
+        assert _status(e) == 3
+        assert h.messages() == [f"doStep at t = {1e-3:g} s refused: {_python_input_reason(value)}"]
+        assert h.get("v_bus") == v
+        h.set(i_in=2.0)
+        h.step(1e-3, 1e-3)          # usable again
+        h.free()
+
+
+def test_refused_calls(fmi):
+    """Bad step sizes, an output set, a parameter set after initialisation, a wrong
+    type, an unknown value reference: each an Error with its reason; a wrong GUID
+    gives no instance."""
+    h = Host("BatteryCircuit", fmi)
+    h.init()
+    for step in (0.0, -1e-3, float("inf")):
+        with pytest.raises(FMICallException):
+            h.step(0.0, step)
+    assert h.messages() == [f"communication step size = {s!r} s refused: must be finite and > 0"
+                            for s in (0.0, -1e-3, float("inf"))]
+    h.log.clear()
+    for name, value in (("v_bus", 1.0), ("C_bus", 1.0)):
+        with pytest.raises(FMICallException):
+            h.set(**{name: value})
+    assert "v_bus (value reference" in h.messages()[0] and "cannot be set" in h.messages()[0]
+    assert "parameter C_bus" in h.messages()[1] and "fixed" in h.messages()[1]
+    with pytest.raises(FMICallException):
+        (h.fmu.getReal if fmi == 2 else h.fmu.getFloat64)([10_000])
+    assert "no variable has value reference 10000" in h.messages()[-1]
+    with pytest.raises(FMICallException):
+        (h.fmu.getReal if fmi == 2 else h.fmu.getFloat64)([h.vr["cutoffs"]])
+    assert "cutoffs" in h.messages()[-1] and "Integer" in h.messages()[-1]
+    h.free()
+    with pytest.raises(Exception):
+        Host("BatteryCircuit", fmi, guid="{00000000-0000-0000-0000-000000000001}")
+
+
+def _drive(h, k0, k1, h_step=1e-3):
+    out = []
+    for k in range(k0, k1):
+        h.set(i_in=20.0 + 15.0 * math.sin(0.01 * k))
+        h.step(k * h_step, h_step)
+        out.append([h.get(n) for n in ("v_bus", "soc", "E_in", "E_loss", "E_stored", "i_dump")])
+    return out
+
+
+def test_fmu_state_round_trip_is_bit_exact(fmi):
+    """get/set and serialise/deserialise (into a second instance) replay the run bit for
+    bit, through the cut-off (soc0 0.999)."""
+    a = Host("BatteryCircuit", fmi, name="a")
+    a.init(soc0=0.999)
+    _drive(a, 0, 200)
+    state = a.fmu.getFMUState() if fmi == 3 else a.fmu.getFMUstate()
+    blob = a.fmu.serializeFMUState(state) if fmi == 3 else a.fmu.serializeFMUstate(state)
+    first = _drive(a, 200, 700)
+    assert a.get("cutoffs") == 1
+    (a.fmu.setFMUState if fmi == 3 else a.fmu.setFMUstate)(state)
+    assert _drive(a, 200, 700) == first
+    b = Host("BatteryCircuit", fmi, name="b")
+    b.init()
+    s2 = (b.fmu.deserializeFMUState if fmi == 3 else b.fmu.deSerializeFMUstate)(blob)
+    (b.fmu.setFMUState if fmi == 3 else b.fmu.setFMUstate)(s2)
+    assert _drive(b, 200, 700) == first
+    (a.fmu.freeFMUState if fmi == 3 else a.fmu.freeFMUstate)(state)
+    a.free()
+    b.free()
+
+
+def test_foreign_or_damaged_state_is_refused():
+    a2, a3 = Host("BatteryCircuit", 2), Host("BatteryCircuit", 3)
+    a2.init()
+    a3.init()
+    blob2 = bytes(a2.fmu.serializeFMUstate(a2.fmu.getFMUstate()))
+    blob3 = bytes(a3.fmu.serializeFMUState(a3.fmu.getFMUState()))
+    cases = {
+        "other FMI version": (blob3, "saved by the FMU of GUID"),
+        "truncated": (blob2[:-8], "bytes, a state of this FMU has"),
+        "not a state": (b"\0" * 64, "not a serialised state"),
+        "changed byte": (blob2[:300] + bytes([blob2[300] ^ 1]) + blob2[301:], "checksum"),
+    }
+    for case, (blob, words) in cases.items():
+        a2.log.clear()
+        with pytest.raises(FMICallException) as e:
+            a2.fmu.deSerializeFMUstate(blob)
+        assert _status(e) == 3, case
+        assert words in a2.messages()[-1], (case, a2.messages())
+    a2.set(i_in=1.0)
+    a2.step(0.0, 1e-3)
+    a2.free()
+    a3.free()
+
+
+def test_instances_are_independent(fmi):
+    """Two instances stepped alternately with different inputs give what each gives
+    alone."""
+    alone = Host("BatteryCircuit", fmi)
+    alone.init(soc0=0.999)
+    ref = _drive(alone, 0, 300)
+    alone.free()
+    a, b = Host("BatteryCircuit", fmi, name="a"), Host("BatteryCircuit", fmi, name="b")
+    a.init(soc0=0.999)
+    b.init(C_bus=0.5)
+    got = []
+    for k in range(300):
+        got += _drive(a, k, k + 1)
+        b.set(i_in=3.0)
+        b.step(k * 1e-3, 1e-3)
+    assert got == ref
+    a.free()
+    b.free()
+
+
+# ------------------------------------------------------------------ no Python, platforms
+
+def _binary(model, fmi, platform, suffix):
+    return zipfile.ZipFile(native_fmu(model, fmi)).read(f"binaries/{platform}/{model}{suffix}")
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_linux_binary_needs_libc_libm_glibc_2_17(model, tmp_path):
+    if shutil.which("readelf") is None:
+        pytest.skip("readelf (binutils) is not installed")
+    for fmi, plat in ((2, "linux64"), (3, "x86_64-linux")):
+        so = tmp_path / f"{fmi}.so"
+        so.write_bytes(_binary(model, fmi, plat, ".so"))
+        dyn = subprocess.run(["readelf", "-d", str(so)], capture_output=True, text=True, check=True).stdout
+        needed = set(re.findall(r"\(NEEDED\)\s+Shared library: \[([^\]]+)\]", dyn))
+        assert needed <= {"libc.so.6", "libm.so.6"}, needed
+        ver = subprocess.run(["readelf", "-V", str(so)], capture_output=True, text=True, check=True).stdout
+        versions = {tuple(int(x) for x in v.split(".")) for v in re.findall(r"GLIBC_([0-9.]+)", ver)}
+        assert versions and max(versions) <= (2, 17), sorted(versions)
+
+
+def test_no_build_path_in_any_binary():
+    for model in MODELS:
+        for fmi in (2, 3):
+            zf = zipfile.ZipFile(native_fmu(model, fmi))
+            for name in zf.namelist():
+                if name.startswith("binaries/"):
+                    data = zf.read(name)
+                    for mark in (b"/tmp/", b"/work/", b"/root/", b"spehsa_native", b".cache/zig"):
+                        assert mark not in data, (name, mark)
+
+
+def _fmi_functions(fmi):
+    """Every function the FMI header declares (FMI2_Export / FMI3_Export lines)."""
+    text = (FMI_HEADERS / f"fmi{fmi}Functions.h").read_text()
+    return sorted(set(re.findall(rf"FMI{fmi}_Export\s+fmi{fmi}\w+TYPE\s+(fmi{fmi}\w+);", text)))
+
+
+def _elf_exports(data):
+    """(e_machine, e_type, names of defined global dynamic symbols) of an ELF64 LE file."""
+    assert data[:4] == b"\x7fELF" and data[4] == 2 and data[5] == 1
+    e_type, e_machine = struct.unpack_from("<HH", data, 16)
+    shoff = struct.unpack_from("<Q", data, 0x28)[0]
+    shentsize, shnum = struct.unpack_from("<HH", data, 0x3A)
+    sections = [struct.unpack_from("<IIQQQQIIQQ", data, shoff + i * shentsize) for i in range(shnum)]
+    names = set()
+    for s in sections:
+        if s[1] == 11:  # SHT_DYNSYM
+            strtab = sections[s[6]]
+            for k in range(s[5] // 24):
+                st_name, st_info, _, st_shndx = struct.unpack_from("<IBBH", data, s[4] + 24 * k)
+                if st_shndx != 0 and (st_info >> 4) in (1, 2):
+                    end = data.index(b"\0", strtab[4] + st_name)
+                    names.add(data[strtab[4] + st_name:end].decode())
+    return e_machine, e_type, names
+
+
+def _macho_exports(data):
+    """{cputype: exported names} of a thin or universal 64-bit Mach-O dylib."""
+    magic = struct.unpack_from(">I", data)[0]
+    if magic == 0xCAFEBABE:
+        n = struct.unpack_from(">I", data, 4)[0]
+        out = {}
+        for i in range(n):
+            _, _, off, size, _ = struct.unpack_from(">iIIII", data, 8 + 20 * i)
+            out.update(_macho_exports(data[off:off + size]))
+        return out
+    magic, cputype, _, filetype, ncmds = struct.unpack_from("<IiIII", data)
+    assert magic == 0xFEEDFACF and filetype == 6, "not a 64-bit Mach-O dylib"   # MH_DYLIB
+    off, names = 32, set()
+    for _ in range(ncmds):
+        cmd, size = struct.unpack_from("<II", data, off)
+        if cmd == 0x2:  # LC_SYMTAB
+            symoff, nsyms, stroff, _ = struct.unpack_from("<IIII", data, off + 8)
+            for k in range(nsyms):
+                strx, ntype, nsect = struct.unpack_from("<IBB", data, symoff + 16 * k)
+                if ntype & 0x01 and (ntype & 0x0E) == 0x0E and nsect:  # N_EXT, N_SECT
+                    end = data.index(b"\0", stroff + strx)
+                    names.add(data[stroff + strx:end].decode().lstrip("_"))
+        off += size
+    return {cputype: names}
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_aarch64_and_macos_binaries_export_every_fmi_function(model):
+    for fmi in (2, 3):
+        need = set(_fmi_functions(fmi))
+        assert len(need) > 40
+        machine, etype, names = _elf_exports(_binary(model, fmi, "aarch64-linux", ".so"))
+        assert (machine, etype) == (183, 3)                 # EM_AARCH64, ET_DYN
+        assert need <= names, sorted(need - names)
+        machine, etype, names = _elf_exports(_binary(model, fmi, "linux64" if fmi == 2 else "x86_64-linux",
+                                                     ".so"))
+        assert (machine, etype) == (62, 3)                  # EM_X86_64
+        assert need <= names and all(n.startswith("fmi") for n in names), sorted(names - need)
+        if fmi == 2:
+            slices = _macho_exports(_binary(model, 2, "darwin64", ".dylib"))
+        else:
+            slices = {**_macho_exports(_binary(model, 3, "x86_64-darwin", ".dylib")),
+                      **_macho_exports(_binary(model, 3, "aarch64-darwin", ".dylib"))}
+        assert set(slices) == {0x01000007, 0x0100000C}       # CPU_TYPE_X86_64, CPU_TYPE_ARM64
+        for cpu, names in slices.items():
+            assert need <= names, (cpu, sorted(need - names))
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_fmpy_validate_is_clean(model):
+    for fmi in (2, 3):
+        assert validate_fmu(str(native_fmu(model, fmi))) == []
+
+
+# ------------------------------------------------------------------ the C host, wine
+
+HOST_SRC = ROOT / "tests" / "c_host" / "fmi2_host.c"
+
+
+def _battery_inputs(path, n=1500):
+    t = np.arange(n) * 1e-3
+    i_in = 30.0 + 20.0 * np.sin(2 * np.pi * 2 * t)
+    path.write_text("\n".join(repr(float(x)) for x in i_in) + "\n")
+    return i_in
+
+
+def _host_run(cmd, fmu_dir, out, cwd=None, env=None, dir_arg=None):
+    md = read_model_description(str(fmu_dir))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    outs = [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+    args = ["-d", dir_arg or str(fmu_dir), "-m", "BatteryCircuit", "-g", md.guid, "-h", "0.001",
+            "-r", f"{vr['soc0']}=0.999", "-u", str(vr["i_in"]), "-c", "inputs.csv",
+            "-y", ",".join(str(v.valueReference) for v in outs), "-o", out]
+    r = subprocess.run(cmd + args, capture_output=True, text=True, cwd=cwd, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    return np.loadtxt(Path(cwd or ".") / out, delimiter=",", skiprows=1), r
+
+
+@pytest.fixture(scope="module")
+def linux_host_run(tmp_path_factory):
+    """The BatteryCircuit FMI 2.0 FMU in the plain C host (gcc, no preload)."""
+    tmp = tmp_path_factory.mktemp("host")
+    exe = tmp / "fmi2_host"
+    subprocess.run(["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", f"-I{FMI_HEADERS}", str(HOST_SRC),
+                    "-o", str(exe), "-ldl"], check=True)
+    fmu_dir = tmp / "fmu"
+    zipfile.ZipFile(native_fmu("BatteryCircuit", 2)).extractall(fmu_dir)
+    _battery_inputs(tmp / "inputs.csv")
+    env = {k: v for k, v in os.environ.items() if k != "LD_PRELOAD"}
+    data, r = _host_run([str(exe)], fmu_dir, "out.csv", cwd=tmp, env=env)
+    return tmp, fmu_dir, data
+
+
+def test_plain_c_host_runs_the_linux_binary_without_preload(linux_host_run):
+    """Same numbers as FMPy gives for the same FMU, inputs and doStep arguments
+    (doStep(k h, h), as the host's -h), to the last bit."""
+    tmp, fmu_dir, data = linux_host_run
+    i_in = _battery_inputs(tmp / "inputs_again.csv")
+    h = Host("BatteryCircuit", 2)
+    outs = [v.name for v in h.md.modelVariables if v.causality == "output" and v.type == "Real"]
+    h.init(soc0=0.999, i_in=float(i_in[0]))
+    ref = []
+    for k, x in enumerate(i_in):
+        h.set(i_in=float(x))
+        h.step(k * 0.001, 0.001)
+        ref.append([h.get(n) for n in outs])
+    h.free()
+    ref = np.array(ref)
+    assert data.shape == (len(i_in), len(outs) + 1)
+    assert data[:, 1 + outs.index("i_dump")].max() > 10.0          # through the cut-off
+    for j, name in enumerate(outs):
+        assert max_rel_diff(data[:, 1 + j], ref[:, j]) == 0.0, name
+
+
+def test_windows_dll_under_wine_gives_the_linux_numbers(linux_host_run):
+    """The Windows build of the same host (x86_64-w64-mingw32-gcc) runs win64/*.dll under
+    wine; Windows' libm (UCRT) is not glibc's, so agreement is to round-off (1e-12
+    relative), not to the bit."""
+    tmp, fmu_dir, linux = linux_host_run
+    wine = shutil.which("wine64") or shutil.which("wine")
+    mingw = shutil.which("x86_64-w64-mingw32-gcc")
+    if not (wine and mingw):
+        missing = "wine64/wine" if not wine else "x86_64-w64-mingw32-gcc"
+        if os.environ.get("SPEHSA_REQUIRE_WINE") == "1":
+            pytest.fail(f"SPEHSA_REQUIRE_WINE=1 but {missing} is not installed")
+        pytest.skip(f"{missing} is not installed (apt-get install wine64 gcc-mingw-w64-x86-64)")
+    exe = tmp / "fmi2_host.exe"
+    subprocess.run([mingw, "-std=c99", "-O2", f"-I{FMI_HEADERS}", str(HOST_SRC), "-o", str(exe)], check=True)
+    env = dict(os.environ, WINEDEBUG="-all", WINEPREFIX=str(Path.home() / ".wine-spehsa"))
+    data, _ = _host_run([wine, str(exe)], fmu_dir, "out_win.csv", cwd=tmp, env=env, dir_arg="fmu")
+    assert data.shape == linux.shape
+    for j in range(1, data.shape[1]):
+        assert max_rel_diff(data[:, j], linux[:, j]) <= 1e-12, j
+
+
+# ------------------------------------------------------------------ sources, staleness
+
+def test_binary_built_from_the_fmus_own_sources_gives_the_same_numbers(tmp_path):
+    """gcc on sources/ as buildDescription.xml lists it (files, include directories,
+    options) and the FMI headers: the FMI 3.0 FMU with that binary gives the zig
+    binary's numbers to the last bit."""
+    src_fmu = native_fmu("BatteryCircuit", 3)
+    d = tmp_path / "fmu"
+    zipfile.ZipFile(src_fmu).extractall(d)
+    bd = ET.parse(d / "sources" / "buildDescription.xml").getroot()
+    sfs = bd.find("BuildConfiguration/SourceFileSet")
+    files = [f.get("name") for f in sfs.iter("SourceFile")]
+    incs = [f"-I{i.get('name')}" for i in sfs.iter("IncludeDirectory")]
+    so = d / "binaries" / "x86_64-linux" / "BatteryCircuit.so"
+    so.unlink()
+    subprocess.run(["gcc", "-std=c99", *sfs.get("compilerOptions").split(), "-shared", "-fPIC", *incs,
+                    f"-I{FMI_HEADERS}", *files, "-o", str(so), "-lm"], cwd=d / "sources", check=True)
+    rebuilt = tmp_path / "rebuilt.fmu"
+    with zipfile.ZipFile(rebuilt, "w") as zf:
+        for p in sorted(d.rglob("*")):
+            if p.is_file():
+                zf.write(p, p.relative_to(d).as_posix())
+    start, i_fn, n, h, _ = _battery_cases()["cut-off, dump latched"]
+    outs = _outputs("BatteryCircuit")
+    a = _simulate(src_fmu, start, i_fn, n, h, outs)
+    b = _simulate(rebuilt, start, i_fn, n, h, outs)
+    for name in outs:
+        assert max_rel_diff(a[name], b[name]) == 0.0, name
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_committed_native_fmus_are_what_the_sources_build(model):
+    """Every file but the binaries of the four cross targets is rebuilt and compared
+    byte for byte: the description, sources/ (so the GUID, which hashes them), and the
+    x86_64 Linux binary, compiled again by zig (the build is reproducible: a fixed
+    staging path, no debug information, fixed zip timestamps). The cross binaries are
+    the same compiler on the same sources; rebuilding them all costs minutes here
+    (`python -m harness build` does)."""
+    for fmi in (2, 3):
+        fresh = native_build.fmu_entries(model, fmi, targets=["x86_64-linux-gnu.2.17"])
+        zf = zipfile.ZipFile(native_fmu(model, fmi))
+        committed = {n: zf.read(n) for n in zf.namelist()}
+        for name, data in fresh.items():
+            assert committed.get(name) == data, (
+                f"fmus/native/fmi{fmi}/{model}.fmu: {name} is stale: run `python -m harness build`")
+        assert {n for n in committed if not n.startswith("binaries/")} == \
+            {n for n in fresh if not n.startswith("binaries/")}
+        infos = zf.infolist()
+        assert [i.filename for i in infos] == sorted(i.filename for i in infos)
+        assert {i.date_time for i in infos} == {(1980, 1, 1, 0, 0, 0)}
