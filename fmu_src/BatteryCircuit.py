@@ -7,14 +7,18 @@ are positive (charging). Outputs named v_*, i_* are end-of-step values, P_* are 
 over the last step, E_* are integrals since the start.
 """
 
-import math
 
 from pythonfmu.default_experiment import DefaultExperiment
 
 from fmu_src.battery import coupling
 from fmu_src.battery.circuit import Circuit, circuit_state_names
 from fmu_src.battery.params import TABLE, cross_check
+from fmu_src.fmi.envelope import Bound
 from fmu_src.fmi.slave import PhysicsSlave, Var
+
+#: largest i_in [A] accepted: the bridge behind a 12 V generator delivers tens of
+#: amperes (30 A peak on the bump); a kiloampere is a diverging coupling
+I_IN_MAX = 1.0e3
 
 
 def _ph(attr):
@@ -35,7 +39,8 @@ def _params(s):
 
 VARIABLES = (
     Var("i_in", "input", "A", "current delivered by the bridge rectifier into the DC link (SpEhsa.i_dc), >= 0",
-        0.0, lo=0.0),
+        0.0, lo=0.0, hi=I_IN_MAX, reason="a bridge cannot draw current from the DC link; a kiloampere is a"
+                                         " diverging coupling"),
     Var("v_bus", "output", "V", "DC-link (capacitor) voltage, end of step (SpEhsa.v_bus)", getter=_ph("v")),
     Var("v_batt", "output", "V", "battery terminal voltage, end of step", getter=_ph("v_t")),
     Var("u_oc", "output", "V", "battery open-circuit voltage U_oc(soc), end of step", getter=_ph("U")),
@@ -76,6 +81,16 @@ VARIABLES = (
 )
 
 
+_DIVERGED = "a diverging coupling"
+ENVELOPE = (
+    Bound("v_bus", "V", 0.0, 1.0e3, f"a 12.8 V pack's DC link; a kilovolt is {_DIVERGED}"),
+    Bound("v_batt", "V", 0.0, 100.0, "a 12.8 V pack"),
+    Bound("soc", "1", -0.5, 1.5, "the OCV table extrapolated by half a pack beyond empty or full"),
+    Bound("i_batt", "A", -1.0e4, 1.0e4, "tens of kiloamperes are no battery circuit"),
+    Bound("i_dump", "A", -1.0e4, 1.0e4, "tens of kiloamperes are no battery circuit"),
+)
+
+
 class BatteryCircuit(PhysicsSlave):
     """DC link, LiFePO4 battery, charge controller and dump chopper (paper Section VI, Fig. 18)."""
 
@@ -88,6 +103,8 @@ class BatteryCircuit(PhysicsSlave):
     TABLE = TABLE
     VARIABLES = VARIABLES
     STATE = circuit_state_names()
+    ENVELOPE = ENVELOPE
+    SUBSTEP = "h_int"
     # model-description metadata (harness/model_description.py writes it; each claim is
     # checked by experiment in tests/test_model_description.py).
     #: 1 ms steps: the Fig. 19 pair's step, below R_src*C_bus/2 = 5.4 ms; 1 s: the bus
@@ -110,14 +127,9 @@ class BatteryCircuit(PhysicsSlave):
     def check_parameters(self, params):
         return cross_check(params)
 
-    def check_inputs(self):
-        value = self.i_in
-        if not (isinstance(value, (int, float)) and math.isfinite(value)):
-            return f"input i_in = {value!r} A is not finite"
-        if value < 0.0:
-            return (f"input i_in = {value!r} A must be >= 0: a bridge rectifier cannot draw current"
-                    " from the DC link")
-        return None
+    def substep(self):
+        # the substep is h_int or the fastest bus time constant, whichever is shorter
+        return self.physics.h_sub
 
     def physics_step(self, t, h):
         p = self.physics.p

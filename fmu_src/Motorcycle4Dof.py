@@ -11,7 +11,8 @@ import math
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from fmu_src.fmi.slave import PhysicsSlave, Var
+from fmu_src.fmi.envelope import Bound
+from fmu_src.fmi.slave import MAX_SUBSTEPS, TIME_RTOL, PhysicsSlave, Var
 from fmu_src.vehicle.model import Motorcycle, model_state_names
 from fmu_src.vehicle.params import TABLE
 from fmu_src.vehicle.statics import Statics, check, damping_ratio_front, damping_ratio_rear
@@ -19,6 +20,11 @@ from fmu_src.vehicle.statics import Statics, check, damping_ratio_front, damping
 INPUTS = ("z_road_front", "z_road_rear", "dz_road_front", "dz_road_rear", "F_shock")
 TUPLES = ("y", "s", "u", "key", "_kin")
 _INF = math.inf
+#: input envelope: road heights [m], road rates [m/s], absorber force [N]
+Z_ROAD_MAX, DZ_ROAD_MAX, F_SHOCK_MAX = 10.0, 100.0, 1.0e6
+_NO_ROAD = "a road 10 m above or below the start is no suspension input"
+_NO_SPEED = "no suspension moves at 100 m/s"
+_NO_FORCE = "a motorcycle absorber carries kilonewtons; meganewtons are a diverging coupling"
 
 
 def _static(fn):
@@ -64,14 +70,19 @@ def _power(term):
 
 
 VARIABLES = (
-    Var("z_road_front", "input", "m", "road height under the front tyre (flat road 0)", 0.0),
-    Var("z_road_rear", "input", "m", "road height under the rear tyre (flat road 0)", 0.0),
+    Var("z_road_front", "input", "m", "road height under the front tyre (flat road 0)", 0.0,
+        lo=-Z_ROAD_MAX, hi=Z_ROAD_MAX, reason=_NO_ROAD),
+    Var("z_road_rear", "input", "m", "road height under the rear tyre (flat road 0)", 0.0,
+        lo=-Z_ROAD_MAX, hi=Z_ROAD_MAX, reason=_NO_ROAD),
     Var("dz_road_front", "input", "m/s",
-        "rate of z_road_front over the step (first-order hold; send the chord slope)", 0.0),
+        "rate of z_road_front over the step (first-order hold; send the chord slope)", 0.0,
+        lo=-DZ_ROAD_MAX, hi=DZ_ROAD_MAX, reason=_NO_SPEED),
     Var("dz_road_rear", "input", "m/s",
-        "rate of z_road_rear over the step (first-order hold; send the chord slope)", 0.0),
+        "rate of z_road_rear over the step (first-order hold; send the chord slope)", 0.0,
+        lo=-DZ_ROAD_MAX, hi=DZ_ROAD_MAX, reason=_NO_SPEED),
     Var("F_shock", "input", "N",
-        "rear absorber force, > 0 pushing its mounts apart, held over the step (rear_damper 0)", 0.0),
+        "rear absorber force, > 0 pushing its mounts apart, held over the step (rear_damper 0)", 0.0,
+        lo=-F_SHOCK_MAX, hi=F_SHOCK_MAX, reason=_NO_FORCE),
     Var("x_shock", "output", "m", "rear shock stroke: compression from full extension, end of step",
         getter=_kin(6, lambda p: p["sag_rear"]), display_unit="mm"),
     Var("v_shock", "output", "m/s", "rear shock stroke rate dx_shock/dt (compression positive), end of step",
@@ -148,6 +159,22 @@ VARIABLES = (
 )
 
 
+_SPEED = "no suspension moves at 100 m/s: a diverging coupling"
+ENVELOPE = (
+    Bound("x_shock", "m", -1.0, lambda p: p["stroke_rear"] + 1.0,
+          "more than 1 m past an end stop: a diverging coupling", text="[-1, stroke_rear + 1] m"),
+    Bound("x_fork", "m", -1.0, lambda p: p["fork_travel"] + 1.0,
+          "more than 1 m past a fork stop: a diverging coupling", text="[-1, fork_travel + 1] m"),
+    Bound("v_shock", "m/s", -100.0, 100.0, _SPEED),
+    Bound("v_fork", "m/s", -100.0, 100.0, _SPEED),
+    Bound("dz_body", "m/s", -100.0, 100.0, _SPEED),
+    Bound("pitch", "rad", -1.0, 1.0, "the pitch-plane geometry is linear in pitch; 57 degrees is a loop, not a ride"),
+    Bound("a_body", "m/s2", -1.0e4, 1.0e4, "1000 g: a diverging coupling"),
+    Bound("F_tyre_front", "N", -1.0e6, 1.0e6, _NO_FORCE),
+    Bound("F_tyre_rear", "N", -1.0e6, 1.0e6, _NO_FORCE),
+)
+
+
 class Motorcycle4Dof(PhysicsSlave):
     """Flat 4-DOF motorcycle (paper Section V), FMI 2.0 co-simulation."""
 
@@ -160,6 +187,8 @@ class Motorcycle4Dof(PhysicsSlave):
     TABLE = TABLE
     VARIABLES = VARIABLES
     STATE = model_state_names()
+    ENVELOPE = ENVELOPE
+    SUBSTEP = "h_max"
     # model-description metadata (harness/model_description.py writes it; each claim is
     # checked by experiment in tests/test_model_description.py).
     #: 1 ms steps: what the coupled system runs at (harness/system.py); 1 s: two periods of
@@ -184,43 +213,56 @@ class Motorcycle4Dof(PhysicsSlave):
     }
 
     def make_physics(self, params):
-        return Motorcycle(params)
+        m = Motorcycle(params)
+        m.start(*(getattr(self, n) for n in INPUTS))
+        return m
 
-    def exit_initialization_mode(self):
-        super().exit_initialization_mode()
-        self.physics.start(*(getattr(self, n) for n in INPUTS))
+    def _arm(self, physics):
+        super()._arm(physics)
+        self._h_fast = MAX_SUBSTEPS * physics.p["h_max"]
 
-    def _set_fmu_state(self, state):
-        super()._set_fmu_state(state)
-        m = self.physics
-        if m is not None:   # a deserialised state has lists where the model keeps tuples
-            for name in TUPLES:
-                setattr(m, name, tuple(getattr(m, name)))
+    def adopt_state(self, physics):
+        # a deserialised state has lists where the model keeps tuples
+        for name in TUPLES:
+            setattr(physics, name, tuple(getattr(physics, name)))
+        return physics
 
     def check_parameters(self, params):
         if any(p.check(params[p.name]) for p in TABLE):
             return []       # the ranges are reported; derived checks need them to hold
         return check(params)
 
-    def check_inputs(self):
-        for name in INPUTS:
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value)):
-                return f"input {name} = {value!r} is not finite"
-        return None
-
     def do_step(self, current_time, step_size):
-        # the common case in one test (initialised, a finite positive step, finite float
-        # inputs: what an FMI host sets); anything else takes PhysicsSlave's checked path
+        # the common case in one test (initialised, in time, a step of bounded cost,
+        # inputs inside their envelope; the comparisons also refuse NaN); anything else
+        # takes PhysicsSlave's checked path
         ph = self.physics
-        zf, zr, dzf, dzr, F = (self.z_road_front, self.z_road_rear, self.dz_road_front,
-                               self.dz_road_rear, self.F_shock)
-        if (ph is not None and 0.0 < step_size < _INF and type(zf) is type(zr) is type(dzf) is float
-                and type(dzr) is type(F) is float and -_INF < zf < _INF and -_INF < zr < _INF
-                and -_INF < dzf < _INF and -_INF < dzr < _INF and -_INF < F < _INF):
-            for msg in ph.step(zf, zr, dzf, dzr, F, step_size):
-                self.log(msg, Fmi2Status.warning)
-            return True
+        if ph is not None and 0.0 < step_size <= self._h_fast:
+            t = self._t
+            tol = TIME_RTOL * (t if t > step_size else step_size)
+            zf, zr, dzf, dzr, F = (self.z_road_front, self.z_road_rear, self.dz_road_front,
+                                   self.dz_road_rear, self.F_shock)
+            if (-tol <= current_time - t <= tol and -Z_ROAD_MAX <= zf <= Z_ROAD_MAX
+                    and -Z_ROAD_MAX <= zr <= Z_ROAD_MAX and -DZ_ROAD_MAX <= dzf <= DZ_ROAD_MAX
+                    and -DZ_ROAD_MAX <= dzr <= DZ_ROAD_MAX and -F_SHOCK_MAX <= F <= F_SHOCK_MAX):
+                saved = self.snapshot()
+                try:
+                    msgs = ph.step(zf, zr, dzf, dzr, F, step_size)
+                except Exception:       # noqa: BLE001 -- refused on the checked path, named
+                    self.restore(saved)
+                    return super().do_step(current_time, step_size)
+                for b, lo, hi in self._bounds:
+                    if not lo <= b.getter(self) <= hi:
+                        return self.refuse_step(current_time, step_size, saved)
+                # every output is a function of these: all finite, all outputs finite
+                total = (sum(ph.s) + sum(ph._kin) + ph.a_body + ph.F_tyre_front + ph.F_tyre_rear
+                         + sum(ph.E.values()))
+                if not -_INF < total < _INF:
+                    return self.refuse_step(current_time, step_size, saved)
+                self._t = current_time + step_size
+                for msg in msgs:
+                    self.log(msg, Fmi2Status.warning)
+                return True
         return super().do_step(current_time, step_size)
 
     def physics_step(self, t, h):

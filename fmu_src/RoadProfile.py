@@ -11,6 +11,7 @@ import math
 
 from pythonfmu.default_experiment import DefaultExperiment
 
+from fmu_src.fmi.envelope import Bound
 from fmu_src.fmi.slave import PhysicsSlave, Var
 from fmu_src.road import iso8608
 from fmu_src.road.params import TABLE
@@ -62,6 +63,12 @@ VARIABLES = (
 )
 
 
+ENVELOPE = (
+    Bound("z_front", "m", -100.0, 100.0, "no road of the modes moves a wheel 100 m"),
+    Bound("z_rear", "m", -100.0, 100.0, "no road of the modes moves a wheel 100 m"),
+)
+
+
 class RoadProfile(PhysicsSlave):
     """Road profile under both wheels: ISO 8608 random road, speed bump, cleat or flat."""
 
@@ -73,6 +80,7 @@ class RoadProfile(PhysicsSlave):
     TABLE = TABLE
     VARIABLES = VARIABLES
     STATE = state_names()
+    ENVELOPE = ENVELOPE
     # model-description metadata (harness/model_description.py writes it; each claim is
     # checked by experiment in tests/test_model_description.py).
     #: 1 ms steps: what the coupled system runs at (harness/system.py); 1 s: 16.7 m of road
@@ -88,15 +96,8 @@ class RoadProfile(PhysicsSlave):
         "dx_grid": ("length", "wheelbase", "dx"),
     }
 
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self._t_start = 0.0
-
-    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self._t_start = float(start_time)
-
     def make_physics(self, params):
-        return Road(params, self._t_start)
+        return Road(params, self.start_time)
 
     def check_parameters(self, params):
         if any(p.check(params[p.name]) for p in TABLE):
@@ -124,9 +125,6 @@ class RoadProfile(PhysicsSlave):
                 problems.append(f"bump_height = {params['bump_height']!r} m must be below bump_length/2 ="
                                 f" {0.5 * params['bump_length']!r} m (a circular arc up to a semicircle)")
         return problems
-
-    def check_inputs(self):
-        return None
 
     def physics_step(self, t, h):
         self.physics.step(t, h)

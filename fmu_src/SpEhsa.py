@@ -5,13 +5,11 @@ x is compression from full extension, v = dx/dt (compression positive), F > 0 pu
 the mounts apart, so P_mech = F*v is the power the absorber takes from the vehicle.
 """
 
-import math
-from math import isfinite
-
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from fmu_src.fmi.slave import PhysicsSlave, Var
+from fmu_src.fmi.envelope import Bound
+from fmu_src.fmi.slave import MAX_SUBSTEPS, TIME_RTOL, PhysicsSlave, Var
 from fmu_src.sp_ehsa import drivetrain, generator
 from fmu_src.sp_ehsa.absorber import Absorber, absorber_state_names
 from fmu_src.sp_ehsa.params import TABLE
@@ -20,6 +18,19 @@ _INF = float("inf")
 #: largest R_load [Ohm]: open terminals (as the R_comp/R_ext range); far above it the
 #: electrical pole -R/L_i is so fast that the per-step update loses the energy audit
 R_LOAD_MAX = 1.0e9
+#: largest |v| [m/s] accepted, and largest pulley-rim speed |u| of the state: no
+#: suspension moves at 100 m/s (a 300 km/h impact is 83 m/s); km/s is a diverging loop
+V_MAX = 100.0
+#: largest |F| [N] of the state: a motorcycle absorber carries kilonewtons (200 kg at
+#: 50 g is 1e5 N); meganewtons are a diverging loop
+F_MAX = 1.0e6
+#: largest v_bus [V] accepted: the bridge feeds a 12..48 V bus; 1 kV is beyond its class
+V_BUS_MAX = 1.0e3
+#: x [m] accepted: full extension 0 to full compression ``stroke`` (at most 1 m), and at
+#: most 1 m past either end stop (a real stop gives way millimetres; without stops,
+#: k_stop = 0, a metre past the stroke is a diverging coupling)
+X_PAST = 1.0
+X_MIN, X_MAX = -X_PAST, 1.0 + X_PAST
 
 
 def _ph(attr):
@@ -37,11 +48,14 @@ def _params(s):
 
 VARIABLES = (
     Var("x", "input", "m", "stroke: compression from full extension (0 extended, stroke compressed)", 0.02,
-        display_unit="mm"),
-    Var("v", "input", "m/s", "stroke velocity dx/dt, compression positive", 0.0),
+        display_unit="mm", lo=X_MIN, hi=X_MAX,
+        reason="at most 1 m past the end stops, and stroke <= 1 m"),
+    Var("v", "input", "m/s", "stroke velocity dx/dt, compression positive", 0.0, lo=-V_MAX, hi=V_MAX,
+        reason="no suspension moves at 100 m/s"),
     Var("R_load", "input", "Ohm", "external load resistance (load_mode 1), > 0; 1e9 is an open circuit",
         5.0, lo=0.0, hi=R_LOAD_MAX),
-    Var("v_bus", "input", "V", "DC-bus voltage behind the bridge rectifier (load_mode 2)", 12.0, lo=0.0),
+    Var("v_bus", "input", "V", "DC-bus voltage behind the bridge rectifier (load_mode 2)", 12.0, lo=0.0,
+        hi=V_BUS_MAX),
     Var("F", "output", "N", "force on the mounts, > 0 pushing them apart (see output_mode)",
         getter=_ph("F_out")),
     Var("F_end", "output", "N", "force on the mounts at the end of the step", getter=_ph("F_end")),
@@ -80,6 +94,23 @@ VARIABLES = (
 )
 
 
+def _rim_limit(sign):
+    return lambda p: sign * V_MAX * drivetrain.gear_ratio(p["r_pp"], p["k_ec"], p["k_mul"])
+
+
+_FORCE = "a motorcycle absorber carries kilonewtons; meganewtons are a diverging coupling"
+ENVELOPE = (
+    Bound("F", "N", -F_MAX, F_MAX, _FORCE),
+    Bound("F_end", "N", -F_MAX, F_MAX, _FORCE),
+    Bound("F_mean", "N", -F_MAX, F_MAX, _FORCE),
+    Bound("omega_gen", "rad/s", _rim_limit(-1.0), _rim_limit(1.0),
+          "the pulley rim at more than 100 m/s: a diverging coupling", text="[-100 G, 100 G] rad/s"),
+    Bound("x_end", "m", -2.0 * X_PAST, lambda p: p["stroke"] + 2.0 * X_PAST,
+          "the stroke at the end of the step's hold x + v h, 2 m past an end stop",
+          getter=lambda s: s.physics.x, text="[-2, stroke + 2] m"),
+)
+
+
 class SpEhsa(PhysicsSlave):
     """SP-EHSA shock absorber (Section II-V of the paper), FMI 2.0 co-simulation."""
 
@@ -91,6 +122,8 @@ class SpEhsa(PhysicsSlave):
     TABLE = TABLE
     VARIABLES = VARIABLES
     STATE = absorber_state_names()
+    ENVELOPE = ENVELOPE
+    SUBSTEP = "h_max"
     # model-description metadata (harness/model_description.py writes it; each claim is
     # checked by experiment in tests/test_model_description.py).
     #: 1 ms steps: h_max, and within h_warn (coupling through the belt is validated to 2 ms);
@@ -107,6 +140,8 @@ class SpEhsa(PhysicsSlave):
         "c_eq_ext": _TRANSMISSION + ("K_gen", "K_i", "R_i", "L_i", "R_ext"),
     }
 
+    _INPUTS = {v.name: v for v in VARIABLES if v.causality == "input"}
+
     def make_physics(self, params):
         a = Absorber(params)
         a.start(self.x, self.v, self.R_load, self.v_bus)
@@ -119,30 +154,64 @@ class SpEhsa(PhysicsSlave):
                             " the machine would create energy")
         return problems
 
+    def _arm(self, physics):
+        super()._arm(physics)
+        p = physics.p
+        # the fast path's constants: the stroke envelope, the longest step it takes
+        self._x_lo, self._x_hi = -X_PAST, p["stroke"] + X_PAST
+        self._h_fast = min(p["h_warn"], MAX_SUBSTEPS * p["h_max"])
+        self._u_max = V_MAX * physics.G
+
     def check_inputs(self):
         for name in ("x", "v"):
-            value = getattr(self, name)
-            if not math.isfinite(value):
-                return f"input {name} = {value!r} is not finite"
+            var = self._INPUTS[name]
+            reason = var.check(getattr(self, name))
+            if reason:
+                return reason
+        stroke = self.stroke if self.physics is None else self.physics.p["stroke"]
+        if not -X_PAST <= self.x <= stroke + X_PAST:
+            return (f"input x = {self.x!r} m is more than {X_PAST:g} m past an end stop: must be in"
+                    f" [{-X_PAST:g}, stroke + {X_PAST:g}] = [{-X_PAST:g}, {stroke + X_PAST:g}] m"
+                    " (a diverging coupling?)")
         if self.load_mode == 1 and not (0.0 < self.R_load <= R_LOAD_MAX):
             return (f"input R_load = {self.R_load!r} Ohm must be in (0, {R_LOAD_MAX:g}] (load_mode 1;"
                     f" {R_LOAD_MAX:g} Ohm is an open circuit)")
-        if self.load_mode == 2 and not (self.v_bus >= 0.0 and math.isfinite(self.v_bus)):
-            return f"input v_bus = {self.v_bus!r} V must be finite and >= 0 (load_mode 2)"
+        if self.load_mode == 2 and not (0.0 <= self.v_bus <= V_BUS_MAX):
+            return f"input v_bus = {self.v_bus!r} V must be in [0, {V_BUS_MAX:g}] V (load_mode 2)"
         return None
 
     def do_step(self, current_time, step_size):
-        # the common case in one test; anything unusual takes the checked path
+        # the common case in one test; anything unusual takes the checked path. The
+        # STATE of an Absorber holds no container its step changes in place (E is a
+        # new dict each time), so the snapshot is the attrgetter's tuple as it is.
         ph = self.physics
-        if ph is not None and 0.0 < step_size <= self.h_warn:
+        if ph is not None and 0.0 < step_size <= self._h_fast:
+            t = self._t
+            tol = TIME_RTOL * (t if t > step_size else step_size)
             x, v, lm = self.x, self.v, self.load_mode
-            if isfinite(x) and isfinite(v) and (lm == 0 or (lm == 1 and 0.0 < self.R_load <= R_LOAD_MAX)
-                                                or (lm == 2 and 0.0 <= self.v_bus < _INF)):
-                msgs = ph.step(x, v, self.R_load, self.v_bus, step_size)
-                if msgs:
-                    for msg in msgs:
-                        self.log(msg, Fmi2Status.warning)
-                return True
+            if (-tol <= current_time - t <= tol and self._x_lo <= x <= self._x_hi and -V_MAX <= v <= V_MAX
+                    and (lm == 0 or (lm == 1 and 0.0 < self.R_load <= R_LOAD_MAX)
+                         or (lm == 2 and 0.0 <= self.v_bus <= V_BUS_MAX))):
+                saved = self._snap(ph)
+                try:
+                    msgs = ph.step(x, v, self.R_load, self.v_bus, step_size)
+                except Exception:       # noqa: BLE001 -- refused below, with the reason
+                    return self._guarded_refusal(current_time, step_size, saved)
+                um = self._u_max
+                if (-F_MAX <= ph.F_out <= F_MAX and -F_MAX <= ph.F_end <= F_MAX and -F_MAX <= ph.F_mean <= F_MAX
+                        and -um <= ph.u <= um and -_INF < ph.d + ph.i + ph.E_mech + ph.E_elec < _INF):
+                    self._t = current_time + step_size
+                    if msgs:
+                        for msg in msgs:
+                            self.log(msg, Fmi2Status.warning)
+                    return True
+                return self.refuse_step(current_time, step_size, saved)
+        return super().do_step(current_time, step_size)
+
+    def _guarded_refusal(self, current_time, step_size, saved):
+        # the step raised: put the state back and take the checked path, which
+        # refuses it with the exception named
+        self.restore(saved)
         return super().do_step(current_time, step_size)
 
     def physics_step(self, t, h):

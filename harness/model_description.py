@@ -122,9 +122,12 @@ def variables(slave_cls):
         _check(model, var)
         out.append(var)
 
-    for p in slave_cls.TABLE:
-        add(p, "parameter", "fixed", p.value, None)
-    for v in slave_cls.VARIABLES:
+    params = {p.name for p in slave_cls.TABLE}
+    # value-reference order: the slave's append-only declaration order
+    for v in slave_cls.declarations():
+        if v.name in params:
+            add(v, "parameter", "fixed", v.value, None)
+            continue
         moving = "continuous" if v.kind == "real" else "discrete"
         if v.causality == "input":
             add(v, "input", moving, v.start, None)

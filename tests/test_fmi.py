@@ -282,12 +282,14 @@ def test_long_step_is_warned_once(spehsa_fmu):
 
 def test_input_ranges_are_declared_where_the_slaves_check_them():
     """A host sees in the model description the input ranges the slaves enforce:
-    SpEhsa R_load in [0, 1e9] (0 itself refused, see above), v_bus >= 0; BatteryCircuit
-    i_in >= 0 (the bridge only delivers current)."""
-    from fmu_src.SpEhsa import R_LOAD_MAX
+    SpEhsa R_load in [0, 1e9] (0 itself refused, see above), v_bus in [0, 1 kV], x in
+    [-1, 2] m and v in [-100, 100] m/s (the physical envelope, docs/hosts.md "Error
+    rules"); BatteryCircuit i_in >= 0 (the bridge only delivers current)."""
+    from fmu_src.SpEhsa import R_LOAD_MAX, V_BUS_MAX, V_MAX, X_MAX, X_MIN
     spehsa = {v.name: v for v in read_model_description(str(build.FMUS / "SpEhsa.fmu")).modelVariables}
     assert float(spehsa["R_load"].min) == 0.0 and float(spehsa["R_load"].max) == R_LOAD_MAX
-    assert float(spehsa["v_bus"].min) == 0.0 and spehsa["v_bus"].max is None
-    assert spehsa["x"].min is None and spehsa["v"].max is None     # any stroke, any speed
+    assert float(spehsa["v_bus"].min) == 0.0 and float(spehsa["v_bus"].max) == V_BUS_MAX == 1e3
+    assert (float(spehsa["x"].min), float(spehsa["x"].max)) == (X_MIN, X_MAX) == (-1.0, 2.0)
+    assert (float(spehsa["v"].min), float(spehsa["v"].max)) == (-V_MAX, V_MAX) == (-100.0, 100.0)
     bat = {v.name: v for v in read_model_description(str(build.FMUS / "BatteryCircuit.fmu")).modelVariables}
     assert float(bat["i_in"].min) == 0.0

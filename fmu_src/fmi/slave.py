@@ -1,6 +1,6 @@
 """The thin FMI layer every slave shares: declare variables from tables (with units
-and descriptions), refuse bad parameters and inputs with a message, and save the
-full internal state.
+and descriptions), refuse bad parameters, inputs, call sequences and diverging states
+with a message, and save the full internal state.
 
 A slave subclasses ``PhysicsSlave`` and provides:
 
@@ -8,15 +8,34 @@ A slave subclasses ``PhysicsSlave`` and provides:
 - ``VARIABLES``: inputs, outputs and calculated parameters (``Var``);
 - ``make_physics(params)``: build the physics object from validated parameters;
 - ``physics_step(t, h)``: advance it; return a list of warning texts;
-- ``check_inputs()``: return None or a one-line reason naming a bad input;
-- ``STATE``: attribute names of the physics object that make up its state.
+- ``check_inputs()``: None or a one-line reason naming a bad input (by default each
+  input against its declared range);
+- ``STATE``: attribute names of the physics object that make up its state;
+- ``ENVELOPE``: ``fmi.envelope.Bound`` records, the physical envelope of the state;
+- ``SUBSTEP``: the name of the parameter that bounds the internal substep, if any
+  (a communication step needing more than ``MAX_SUBSTEPS`` of them is refused).
+
+The rules every call follows (docs/hosts.md, "Error rules"):
+
+- No exception reaches pythonfmu where a return value can carry the refusal: doStep
+  returns False (fmi2Discard) with an fmi2Error message; getters return a value.
+  Where only an exception can refuse (exitInitializationMode, setFMUstate, an unknown
+  value reference), ``fmi.refusal.refuse`` raises it so that the host survives.
+- A refused doStep leaves the FMU exactly as it was: the STATE attributes are saved
+  before the step and put back, and the FMU's time does not advance.
+- Value references are the declaration order, append-only: ``declarations()``.
 """
 
 import math
+import operator
 
 from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Integer, Real
+
+from . import state as fmu_state
+from .envelope import violation
+from .refusal import Refused, refuse
 
 _CAUSALITY = {
     "input": Fmi2Causality.input,
@@ -24,6 +43,14 @@ _CAUSALITY = {
     "parameter": Fmi2Causality.parameter,
     "calculatedParameter": Fmi2Causality.calculatedParameter,
 }
+
+#: the communication point of doStep must be the FMU's time to within this fraction of
+#: max(|t|, h): hosts compute t_k + h and t_(k+1) separately (libcosim: integer
+#: nanoseconds), which differ by a few ulps; a step that goes back or skips is refused
+TIME_RTOL = 1.0e-9
+#: most internal substeps one communication step may take (a few seconds of CPU at
+#: about 20 us each): a longer step is refused, its cost would be unbounded
+MAX_SUBSTEPS = 100_000
 
 
 class Var:
@@ -34,13 +61,15 @@ class Var:
     (inclusive; infinite: none) go into the model description as min/max, so a host
     can see the range the slave accepts (the slave checks it itself). ``display_unit``
     and ``items`` are model-description metadata, as for ``fmi.table.Param``.
+    ``release``: 0 for the variables of the first release; a variable added later gets
+    the next release number and its value reference after all earlier ones.
     """
 
     __slots__ = ("name", "causality", "unit", "description", "start", "getter", "kind", "lo", "hi",
-                 "display_unit", "items")
+                 "display_unit", "items", "release", "reason")
 
     def __init__(self, name, causality, unit, description, start=None, getter=None, kind="real",
-                 lo=-math.inf, hi=math.inf, display_unit=None, items=None):
+                 lo=-math.inf, hi=math.inf, display_unit=None, items=None, release=0, reason=None):
         self.name = name
         self.causality = causality
         self.unit = unit
@@ -52,6 +81,35 @@ class Var:
         self.hi = hi
         self.display_unit = display_unit
         self.items = tuple(items) if items is not None else None
+        self.release = release
+        self.reason = reason
+
+    def check(self, value):
+        """None if the input ``value`` is a finite number in [lo, hi], else the reason."""
+        if not (isinstance(value, (int, float)) and math.isfinite(value)):
+            return f"input {self.name} = {value!r} {self.unit} is not finite"
+        if not self.lo <= value <= self.hi:
+            why = f" ({self.reason})" if self.reason else ""
+            return (f"input {self.name} = {value!r} {self.unit} is out of range: must be >= {self.lo:g}"
+                    f" and <= {self.hi:g}{why}")
+        return None
+
+
+def _safe_getter(slave, var):
+    """A getter that never raises: a value that cannot be computed (a calculated
+    parameter of parameters out of range, before initialisation) reads as NaN (0 for
+    an integer), with one fmi2Error message naming it."""
+    getter = var.getter
+    fallback = 0 if var.kind == "integer" else math.nan
+
+    def get():
+        try:
+            return getter(slave)
+        except Exception as e:      # noqa: BLE001 -- a getter must return a value
+            slave.warn_once(("getter", var.name), f"{var.name} cannot be computed ({type(e).__name__}: {e});"
+                                                  f" it reads {fallback!r}", Fmi2Status.error)
+            return fallback
+    return get
 
 
 class PhysicsSlave(Fmi2Slave):
@@ -60,46 +118,54 @@ class PhysicsSlave(Fmi2Slave):
     TABLE = ()
     VARIABLES = ()
     STATE = ()
+    ENVELOPE = ()
+    SUBSTEP = None
+
+    @classmethod
+    def declarations(cls):
+        """Parameters and variables in value-reference order: by release, and within a
+        release the table first, then the variables, each in declaration order. New
+        entries carry a later release, so existing value references never move."""
+        entries = [(getattr(p, "release", 0), 0, k, p) for k, p in enumerate(cls.TABLE)]
+        entries += [(v.release, 1, k, v) for k, v in enumerate(cls.VARIABLES)]
+        return [e[3] for e in sorted(entries, key=lambda e: e[:3])]
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.physics = None
         self.start_time = 0.0
+        self._t = 0.0
         self._warned = set()
-        for p in self.TABLE:
-            setattr(self, p.name, p.value)
-            cls = Integer if p.kind == "integer" else Real
-            self.register_variable(cls(p.name, causality=Fmi2Causality.parameter,
-                                       variability=Fmi2Variability.fixed,
-                                       description=f"{p.description} [{p.unit}]"))
-        for var in self.VARIABLES:
-            cls = Integer if var.kind == "integer" else Real
-            if var.causality == "input":
-                setattr(self, var.name, var.start)
-                v = cls(var.name, causality=Fmi2Causality.input,
-                        variability=Fmi2Variability.continuous if var.kind == "real"
+        self._bounds = ()
+        self._snap = operator.attrgetter(*self.STATE) if self.STATE else None
+        self._copied = ()
+        self._fmu_guid = fmu_state.model_guid(self.resources)
+        params = {p.name for p in self.TABLE}
+        for decl in self.declarations():
+            cls = Integer if decl.kind == "integer" else Real
+            if decl.name in params:
+                setattr(self, decl.name, decl.value)
+                v = cls(decl.name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                        description=f"{decl.description} [{decl.unit}]")
+            elif decl.causality == "input":
+                setattr(self, decl.name, decl.start)
+                v = cls(decl.name, causality=Fmi2Causality.input,
+                        variability=Fmi2Variability.continuous if decl.kind == "real"
                         else Fmi2Variability.discrete,
-                        description=var.description)
+                        description=decl.description)
             else:
-                getter = var.getter
-                variability = (Fmi2Variability.fixed if var.causality == "calculatedParameter"
-                               else (Fmi2Variability.continuous if var.kind == "real"
+                variability = (Fmi2Variability.fixed if decl.causality == "calculatedParameter"
+                               else (Fmi2Variability.continuous if decl.kind == "real"
                                      else Fmi2Variability.discrete))
-                v = cls(var.name, causality=_CAUSALITY[var.causality], variability=variability,
-                        description=var.description,
-                        getter=(lambda g=getter: g(self)))
+                v = cls(decl.name, causality=_CAUSALITY[decl.causality], variability=variability,
+                        description=decl.description, getter=_safe_getter(self, decl))
             self.register_variable(v)
 
     # -------------------------------------------------------------- metadata
     @classmethod
     def variable_units(cls):
         """name -> (unit, min, max) of every variable, for the build."""
-        out = {}
-        for p in cls.TABLE:
-            out[p.name] = (p.unit, p.lo, p.hi)
-        for v in cls.VARIABLES:
-            out[v.name] = (v.unit, v.lo, v.hi)
-        return out
+        return {d.name: (d.unit, d.lo, d.hi) for d in cls.declarations()}
 
     # -------------------------------------------------------------- lifecycle
     def parameters(self):
@@ -107,71 +173,337 @@ class PhysicsSlave(Fmi2Slave):
         return {p.name: getattr(self, p.name) for p in self.TABLE}
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self.start_time = start_time
+        self.start_time = float(start_time)
+
+    def _fail(self, text):
+        """Log ``text`` at fmi2Error and refuse the call (fmi2Fatal, host kept alive)."""
+        self.log(text, Fmi2Status.error)
+        refuse(self, text)
 
     def exit_initialization_mode(self):
         params = self.parameters()
         problems = [r for r in (p.check(params[p.name]) for p in self.TABLE) if r]
         if not problems:  # cross-checks assume every value is in its range
-            problems = self.check_parameters(params)
+            try:
+                problems = self.check_parameters(params)
+            except Exception as e:      # noqa: BLE001
+                problems = [f"parameter check failed ({type(e).__name__}: {e})"]
         if problems:
-            text = "; ".join(problems)
-            # the host sees this message; pythonfmu turns the exception into fmi2Fatal
-            self.log(f"parameters refused: {text}", Fmi2Status.error)
-            raise ValueError(f"parameters refused: {text}")
+            self._fail(f"parameters refused: {'; '.join(problems)}")
         reason = self.check_inputs()
         if reason:
-            self.log(reason, Fmi2Status.error)
-            raise ValueError(reason)
-        self.physics = self.make_physics(params)
+            self._fail(f"start values refused: {reason}")
+        try:
+            physics = self.make_physics(params)
+        except Exception as e:          # noqa: BLE001 -- never a bare traceback to the host
+            self._fail(f"initialisation failed with these parameters ({type(e).__name__}: {e})")
+        try:
+            self._arm(physics)
+            reason = self._diverged()
+        except Exception as e:          # noqa: BLE001
+            reason = f"{type(e).__name__}: {e}"
+        if reason:
+            self.physics = None
+            self._fail(f"initial state refused: {reason}")
+
+    def _arm(self, physics):
+        """Install a physics object: the envelope for its parameters, the snapshot."""
+        self.physics = physics
+        self._bounds = self.resolve_envelope(physics.p if hasattr(physics, "p") else self.parameters())
+        values = self._snap(physics) if self._snap is not None else ()
+        if len(self.STATE) == 1:
+            values = (values,)
+        self._copied = tuple(k for k, x in enumerate(values) if isinstance(x, (dict, list)))
+        self._t = self.start_time
+
+    @classmethod
+    def resolve_envelope(cls, params):
+        """(Bound, lo, hi) of every ENVELOPE bound for the parameter mapping ``params``."""
+        getters = {v.name: v.getter for v in cls.VARIABLES}
+        for b in cls.ENVELOPE:
+            if b.getter is None:
+                b.getter = getters[b.name]
+        return tuple((b,) + b.resolve(params) for b in cls.ENVELOPE)
 
     def check_parameters(self, params):
         """Cross-parameter checks beyond each range; list of reasons."""
         return []
 
-    def do_step(self, current_time, step_size):
+    def check_inputs(self):
+        """None, or the reason the first input out of its declared range is refused."""
+        for var in self.VARIABLES:
+            if var.causality == "input":
+                reason = var.check(getattr(self, var.name))
+                if reason:
+                    return reason
+        return None
+
+    def _diverged(self):
+        return violation(self, self._bounds)
+
+    # ------------------------------------------------------------------ stepping
+    def snapshot(self):
+        """The physics' STATE values (containers copied), to restore a refused step."""
+        values = self._snap(self.physics)
+        if len(self.STATE) == 1:
+            values = (values,)
+        if self._copied:
+            values = list(values)
+            for k in self._copied:
+                values[k] = _copy(values[k])
+        return values
+
+    def restore(self, values):
+        """Put back a ``snapshot``."""
+        ph = self.physics
+        for name, value in zip(self.STATE, values):
+            setattr(ph, name, _copy(value))
+
+    def check_call(self, current_time, step_size):
+        """None, or why doStep(current_time, step_size) is refused before any physics:
+        not initialised, a step that is not finite and positive, a communication point
+        that is not the FMU's time, a step needing more than MAX_SUBSTEPS substeps."""
         if self.physics is None:
-            self.log("doStep called before initialisation", Fmi2Status.error)
-            return False
+            return "doStep called before a successful exitInitializationMode"
         if not (step_size > 0.0 and math.isfinite(step_size)):
-            self.log(f"communication step size = {step_size!r} s refused: must be finite and > 0",
+            return f"communication step size = {step_size!r} s refused: must be finite and > 0"
+        t = self._t
+        if not abs(current_time - t) <= TIME_RTOL * max(abs(t), step_size):
+            return (f"communication point {current_time!r} s is not the FMU's time {t!r} s (tolerance"
+                    f" {TIME_RTOL:g} of max(|t|, h)): steps must follow each other; go back with"
+                    " setFMUstate or reset")
+        if self.SUBSTEP is not None:
+            h_sub = self.substep()
+            if step_size > MAX_SUBSTEPS * h_sub:
+                return (f"communication step {step_size!r} s needs {math.ceil(step_size / h_sub):.4g} internal"
+                        f" substeps of {h_sub:g} s ({self.SUBSTEP}), more than {MAX_SUBSTEPS}: shorten the step")
+        return None
+
+    def substep(self):
+        """The internal substep [s] a communication step is divided into."""
+        return self.physics.p[self.SUBSTEP]
+
+    def do_step(self, current_time, step_size):
+        reason = self.check_call(current_time, step_size)
+        if reason is None:
+            reason = self.check_inputs()
+        if reason:
+            self.log(f"doStep at t = {current_time!r} s refused: {reason}", Fmi2Status.error)
+            return False
+        return self._guarded_step(current_time, step_size)
+
+    def _guarded_step(self, current_time, step_size):
+        """physics_step with the state saved, the envelope checked and any exception
+        turned into a refusal that leaves the state as it was."""
+        saved = self.snapshot()
+        warned = set(self._warned)
+        try:
+            msgs = self.physics_step(current_time, step_size)
+            reason = self._diverged()
+        except Exception as e:      # noqa: BLE001 -- a refusal, never a crash
+            msgs, reason = (), f"the step failed ({type(e).__name__}: {e})"
+        if reason:
+            self.restore(saved)
+            self._warned = warned
+            self.log(f"doStep at t = {current_time!r} s over h = {step_size!r} s refused: {reason}; the"
+                     " state is left as it was before the step (a diverging coupling: shorten the step)",
                      Fmi2Status.error)
             return False
-        reason = self.check_inputs()
-        if reason:
-            self.log(f"doStep at t = {current_time:g} s refused: {reason}", Fmi2Status.error)
-            return False
-        for msg in self.physics_step(current_time, step_size):
+        for msg in msgs:
             self.log(msg, Fmi2Status.warning)
+        self._t = current_time + step_size
         return True
 
-    def warn_once(self, key, msg):
-        """Log a warning the first time ``key`` is seen."""
+    def refuse_step(self, current_time, step_size, saved):
+        """The fast paths' way out: restore ``saved``, log why, return False."""
+        reason = self._diverged() or "the state left its envelope"
+        self.restore(saved)
+        self.log(f"doStep at t = {current_time!r} s over h = {step_size!r} s refused: {reason}; the state is"
+                 " left as it was before the step (a diverging coupling: shorten the step)", Fmi2Status.error)
+        return False
+
+    def warn_once(self, key, msg, status=Fmi2Status.warning):
+        """Log a message the first time ``key`` is seen."""
         if key not in self._warned:
             self._warned.add(key)
-            self.log(msg, Fmi2Status.warning)
+            self.log(msg, status)
+
+    # ----------------------------------------------------- calls without status
+    def enter_initialization_mode(self):
+        pass
+
+    def terminate(self):
+        pass
+
+    def _lookup(self, vrs, kind):
+        out = []
+        for vr in vrs:
+            var = self.vars.get(vr)
+            if var is None or not isinstance(var, kind):
+                self._fail(f"value reference {vr!r} is not a {kind.__name__} variable of {type(self).__name__}")
+            out.append(var)
+        return out
+
+    def get_real(self, vrs):
+        return [float(var.getter()) for var in self._lookup(vrs, Real)]
+
+    def get_integer(self, vrs):
+        out = []
+        for var in self._lookup(vrs, Integer):
+            value = var.getter()
+            out.append(int(value) if isinstance(value, (int, bool)) or math.isfinite(value) else 0)
+        return out
+
+    def get_boolean(self, vrs):
+        self._fail("this FMU has no Boolean variables")
+
+    def get_string(self, vrs):
+        self._fail("this FMU has no String variables")
+
+    def set_real(self, vrs, values):
+        for var, value in zip(self._lookup(vrs, Real), values):
+            self._set(var, value)
+
+    def set_integer(self, vrs, values):
+        for var, value in zip(self._lookup(vrs, Integer), values):
+            self._set(var, value)
+
+    def set_boolean(self, vrs, values):
+        self._fail("this FMU has no Boolean variables")
+
+    def set_string(self, vrs, values):
+        self._fail("this FMU has no String variables")
+
+    def _set(self, var, value):
+        if var.causality == Fmi2Causality.parameter:
+            if self.physics is not None:
+                self._fail(f"parameter {var.name} cannot be set after initialisation (value {value!r}"
+                           " refused): set it before exitInitializationMode, or reset")
+        elif var.causality != Fmi2Causality.input:
+            self._fail(f"{var.name} is an {var.causality.name} and cannot be set")
+        # inputs and parameters are stored as sent: their ranges are checked where a
+        # status can be returned (doStep) or at exitInitializationMode
+        setattr(self, var.name, value)
 
     # ------------------------------------------------------------------ state
     def _get_fmu_state(self):
-        state = {"vars": {v.name: v.getter() for v in self.vars.values()
+        try:
+            return self._state_now()
+        except Exception as e:      # noqa: BLE001
+            self._fail(f"getFMUstate failed ({type(e).__name__}: {e})")
+
+    def _state_now(self):
+        state = {"format": fmu_state.FORMAT, "version": fmu_state.VERSION, "model": type(self).__name__,
+                 "guid": self._fmu_guid,
+                 "vars": {v.name: getattr(self, v.name) for v in self.vars.values()
                           if v.causality in (Fmi2Causality.parameter, Fmi2Causality.input)},
-                 "warned": sorted(self._warned), "start_time": self.start_time}
+                 "warned": sorted(k for k in self._warned if isinstance(k, str)),
+                 "start_time": self.start_time, "time": self._t}
         if self.physics is not None:
             state["physics"] = {name: _copy(getattr(self.physics, name)) for name in self.STATE}
         return state
 
     def _set_fmu_state(self, state):
-        for name, value in state["vars"].items():
+        """Apply a state after checking all of it on a fresh physics object; refuse
+        (fmi2Fatal, host kept alive, this instance unchanged) anything foreign or bad."""
+        try:
+            reason, applied = self._checked_state(state)
+        except Refused:
+            raise
+        except Exception as e:      # noqa: BLE001
+            reason, applied = f"the FMU state cannot be read ({type(e).__name__}: {e})", None
+        if reason:
+            self._fail(f"setFMUstate refused: {reason}; the instance is unchanged")
+        vars_, warned, start_time, time, physics, bounds = applied
+        for name, value in vars_.items():
             setattr(self, name, value)
-        self._warned = set(state["warned"])
-        self.start_time = state["start_time"]
-        if "physics" in state:
-            self.physics = self.make_physics(self.parameters())
-            for name, value in state["physics"].items():
-                setattr(self.physics, name, _copy(value))
-        else:
+        self._warned = warned
+        self.start_time = start_time
+        if physics is None:
             self.physics = None
+            self._t = start_time
+        else:
+            self._arm(physics)
+            self._t = time
+
+    def _checked_state(self, state):
+        reason = fmu_state.check_header(state, type(self).__name__, self._fmu_guid)
+        if reason:
+            return reason, None
+        settable = {v.name: v for v in self.vars.values()
+                    if v.causality in (Fmi2Causality.parameter, Fmi2Causality.input)}
+        vars_ = state.get("vars")
+        if not isinstance(vars_, dict) or set(vars_) != set(settable):
+            return "the FMU state does not list exactly this model's parameters and inputs", None
+        table = {p.name: p for p in self.TABLE}
+        for name, value in vars_.items():
+            if not (isinstance(value, (int, float)) and not isinstance(value, bool)):
+                return f"{name} = {value!r} in the FMU state is not a number", None
+            if name in table:
+                r = table[name].check(value)
+                if r:
+                    return f"parameter {r}", None
+        warned = state.get("warned")
+        if not (isinstance(warned, list) and all(isinstance(w, str) for w in warned)):
+            return "the FMU state's warning list is malformed", None
+        start_time, time = state.get("start_time"), state.get("time")
+        for name, value in (("start_time", start_time), ("time", time)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                return f"{name} = {value!r} in the FMU state is not a finite number", None
+        phys = state.get("physics")
+        if phys is None:
+            return None, (dict(vars_), set(warned), float(start_time), float(time), None, None)
+        params = {p.name: vars_[p.name] for p in self.TABLE}
+        problems = self.check_parameters(params)
+        if problems:
+            return "; ".join(problems), None
+        if not isinstance(phys, dict) or set(phys) != set(self.STATE):
+            return "the FMU state's physics entries are not this model's", None
+        # build the physics the state describes beside the live one, check it whole
+        saved_inputs = {n: getattr(self, n) for n in vars_ if n not in table}
+        try:
+            for n in saved_inputs:
+                setattr(self, n, vars_[n])
+            fresh = self.make_physics(params)
+        finally:
+            for n, value in saved_inputs.items():
+                setattr(self, n, value)
+        for name in self.STATE:
+            r = fmu_state.check_like(name, getattr(fresh, name), phys[name])
+            if r:
+                return r, None
+        for name in self.STATE:
+            setattr(fresh, name, _copy(phys[name]))
+        fresh = self.adopt_state(fresh)
+        live = self.physics, self._bounds
+        try:
+            self.physics = fresh
+            self._bounds = self.resolve_envelope(params)
+            reason = self._diverged()
+        finally:
+            self.physics, self._bounds = live
+        if reason:
+            return f"its physics state is outside the envelope: {reason}", None
+        return None, (dict(vars_), set(warned), float(start_time), float(time), fresh, None)
+
+    def adopt_state(self, physics):
+        """Hook: adjust a physics object whose STATE attributes came from a blob (e.g.
+        lists back to tuples); returns it."""
+        return physics
+
+    # pythonfmu calls these on the class (static): they must never raise
+    @staticmethod
+    def _fmu_state_to_bytes(state):
+        return fmu_state.to_bytes(state)
+
+    @staticmethod
+    def _fmu_state_from_bytes(state):
+        return fmu_state.from_bytes(state)
 
 
 def _copy(value):
-    return dict(value) if isinstance(value, dict) else value
+    if isinstance(value, dict):
+        return dict(value)
+    if isinstance(value, list):
+        return list(value)
+    return value

@@ -21,14 +21,17 @@ class Param:
         the value stay integers).
     display_unit: the unit a host should show the value in (a key of
         ``fmi.units.DISPLAY_UNITS`` defined on ``unit``); the value stays in ``unit``.
+    release: 0 for the parameters of the first release; a parameter added later gets
+        the next release number, and with it a value reference after every earlier
+        variable (``fmi.slave.PhysicsSlave.declarations``), so none of those moves.
     """
 
     __slots__ = ("name", "value", "unit", "description", "source",
-                 "lo", "hi", "lo_open", "hi_open", "kind", "items", "display_unit")
+                 "lo", "hi", "lo_open", "hi_open", "kind", "items", "display_unit", "release")
 
     def __init__(self, name, value, unit, description, source,
                  lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False, kind="real",
-                 items=None, display_unit=None):
+                 items=None, display_unit=None, release=0):
         self.name = name
         self.value = value
         self.unit = unit
@@ -41,6 +44,7 @@ class Param:
         self.kind = kind
         self.items = tuple(items) if items is not None else None
         self.display_unit = display_unit
+        self.release = release
 
     def check(self, value):
         """Return None if ``value`` is admissible, else a one-line reason."""

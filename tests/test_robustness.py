@@ -1,0 +1,246 @@
+"""Nothing a host sends may crash it, create energy or fail silently.
+
+Each crash reproducer runs in a child process (a crash then fails the test instead of
+killing pytest) through FMPy with the stock pythonfmu 0.7.0 binary of the committed
+FMUs: refused parameters then freeInstance, truncated and foreign state blobs, huge
+inputs, reading outputs after a refusal. The rules themselves are docs/hosts.md,
+"Error rules"; each is checked here with the message the host sees.
+"""
+
+import json
+import math
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+from fmpy import read_model_description
+
+from harness.fmi_host import FmiError, Slave
+
+ROOT = Path(__file__).resolve().parent.parent
+FMUS = ROOT / "fmus"
+NAMES = ("SpEhsa", "BatteryCircuit", "RoadProfile", "Motorcycle4Dof")
+
+# ---------------------------------------------------------------- child processes
+PRELUDE = """
+import ctypes, gc, math, sys
+sys.path.insert(0, {root!r})
+from fmpy import read_model_description, extract
+from fmpy.fmi2 import FMU2Slave
+import tempfile
+def open_fmu(name):
+    d = extract({fmus!r} + "/" + name + ".fmu", unzipdir=tempfile.mkdtemp())
+    md = read_model_description(d)
+    vr = {{v.name: v.valueReference for v in md.modelVariables}}
+    types = {{v.name: v.type for v in md.modelVariables}}
+    return d, md, vr, types
+def new(d, md, k=0):
+    f = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName="i%d" % k, fmiCallLogger=None)
+    f.instantiate(loggingOn=True, callbacks=None)
+    return f
+def setv(f, vr, types, name, value):
+    if types[name] == "Integer":
+        f.setInteger([vr[name]], [int(value)])
+    else:
+        f.setReal([vr[name]], [float(value)])
+def status_of(call, *a):
+    try:
+        call(*a)
+        return 0
+    except Exception as e:
+        return getattr(e, "status", -1)
+"""
+
+
+def run_child(body, timeout=600):
+    """Run ``body`` after PRELUDE in a fresh interpreter; (returncode, stdout, stderr)."""
+    code = PRELUDE.format(root=str(ROOT), fmus=str(FMUS)) + textwrap.dedent(body)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+    return r.returncode, r.stdout, r.stderr
+
+
+def assert_clean(rc, out, err):
+    assert rc == 0, f"child died with {rc}:\nstdout: {out[-2000:]}\nstderr: {err[-3000:]}"
+
+
+# ---------------------------------------------------------------- 1. no crash
+def test_refused_parameter_then_free_200_instances():
+    """stroke = 0 refused on every 10th of 200 instances, each freed (crashed 6 of 6
+    runs before: the instance's Python objects were released twice, and the cyclic
+    collector met them). Every refusal is fmi2Fatal with the message naming stroke;
+    the others run and free normally."""
+    rc, out, err = run_child("""
+        d, md, vr, types = open_fmu("SpEhsa")
+        refused = 0
+        for k in range(200):
+            f = new(d, md, k)
+            f.setupExperiment(startTime=0.0)
+            f.enterInitializationMode()
+            if k % 10 == 0:
+                setv(f, vr, types, "stroke", 0.0)
+            st = status_of(f.exitInitializationMode)
+            if k % 10 == 0:
+                assert st == 4, st
+                refused += 1
+                # reading after the refusal is safe: parameters as set, outputs 0
+                assert f.getReal([vr["stroke"]]) == [0.0]
+                assert f.getReal([vr["F"]]) == [0.0]
+            else:
+                assert st == 0, st
+                f.doStep(0.0, 1e-3)
+                f.terminate()
+            f.freeInstance()
+            # the collector is what meets an instance released twice (it sits in a
+            # reference cycle: its variables' getters): main's build crashed here 3/3
+            if k % 10 == 0:
+                gc.collect()
+        print("refused", refused)
+    """)
+    assert_clean(rc, out, err)
+    assert "refused 20" in out
+    # FMPy's default logger prints what the FMU logged: the reason, once per refusal
+    assert out.count("[ERROR] parameters refused: stroke = 0.0 m is out of range: must be > 0") == 20
+
+
+def test_bad_state_blobs_are_refused_and_the_host_survives():
+    """A truncated blob (aborted 3 of 10 runs before), bytes that are no JSON, a
+    SpEhsa blob given to BatteryCircuit, and valid JSON with stroke = -1 or NaN
+    content: each setFMUstate is fmi2Fatal with the reason logged, the instance is
+    unchanged (it steps on exactly as an untouched twin) and frees cleanly."""
+    rc, out, err = run_child("""
+        import json
+        d, md, vr, types = open_fmu("SpEhsa")
+        db, mdb, vrb, typesb = open_fmu("BatteryCircuit")
+        def started(dd, mm, k):
+            f = new(dd, mm, k)
+            f.setupExperiment(startTime=0.0)
+            f.enterInitializationMode()
+            f.exitInitializationMode()
+            return f
+        for rep in range(10):
+            a, twin = started(d, md, 2 * rep), started(d, md, 2 * rep + 1)
+            for f in (a, twin):
+                f.setReal([vr["x"], vr["v"]], [0.02, 0.05]); f.doStep(0.0, 1e-3)
+            blob = bytes(a.serializeFMUstate(a.getFMUstate()))
+            state = json.loads(blob)
+            bad = [blob[: len(blob) // 2], b"\\xff\\xfe not json", b"[1, 2]"]
+            for name, value in (("stroke", -1.0), ("stroke", float("nan"))):
+                s2 = json.loads(blob); s2["vars"][name] = value; bad.append(json.dumps(s2).encode())
+            s3 = json.loads(blob); s3["physics"]["u"] = float("nan"); bad.append(json.dumps(s3).encode())
+            s4 = json.loads(blob); s4["physics"]["x"] = 5.0; bad.append(json.dumps(s4).encode())
+            s5 = json.loads(blob); s5["model"] = "BatteryCircuit"; bad.append(json.dumps(s5).encode())
+            for b in bad:
+                st = a.deSerializeFMUstate(b)            # never fails: bytes are only read
+                assert status_of(a.setFMUstate, st) == 4
+                a.freeFMUstate(st)
+            # the foreign blob in the other FMU
+            bc = started(db, mdb, 100 + rep)
+            st = bc.deSerializeFMUstate(blob)
+            assert status_of(bc.setFMUstate, st) == 4
+            bc.freeFMUstate(st)
+            bc.doStep(0.0, 1e-3)
+            bc.terminate(); bc.freeInstance()
+            # the refused instance is unchanged
+            outs = [vr[n] for n in ("F", "E_mech", "E_elec", "omega_gen")]
+            for f in (a, twin):
+                f.setReal([vr["x"], vr["v"]], [0.02005, 0.05]); f.doStep(1e-3, 1e-3)
+            assert a.getReal(outs) == twin.getReal(outs), (a.getReal(outs), twin.getReal(outs))
+            for f in (a, twin):
+                f.terminate(); f.freeInstance()
+            gc.collect()
+        print("survived")
+    """)
+    assert_clean(rc, out, err)
+    assert "survived" in out
+    for needle in ("is not a valid FMU state", "stroke = -1.0 m is out of range", "stroke = nan",
+                   "state u = nan is not finite", "belongs to model 'BatteryCircuit', not SpEhsa",
+                   "belongs to model 'SpEhsa', not BatteryCircuit", "x_end = 5.0 m left its envelope"):
+        assert needle in out, needle
+
+
+def test_huge_inputs_and_reads_after_refusals_never_crash():
+    """x or v = 1e300 (accepted before, then inf energies, a getter raising, the next
+    getReal segfaulting): refused at doStep with fmi2Discard naming the input and its
+    envelope; every output still reads finite afterwards; unknown value references
+    and setting an output are fmi2Fatal and the instance still frees."""
+    rc, out, err = run_child("""
+        d, md, vr, types = open_fmu("SpEhsa")
+        reals = [v.valueReference for v in md.modelVariables if v.type == "Real"]
+        for k, (name, value) in enumerate([("x", 1e300), ("v", 1e300), ("v", -1e300), ("x", -1e300)]):
+            f = new(d, md, k)
+            f.setupExperiment(startTime=0.0); f.enterInitializationMode(); f.exitInitializationMode()
+            f.doStep(0.0, 1e-3)
+            f.setReal([vr[name]], [value])
+            assert status_of(f.doStep, 1e-3, 1e-3) == 2          # fmi2Discard
+            assert all(math.isfinite(x) for x in f.getReal(reals))
+            assert status_of(f.getReal, [10_000]) == 4
+            assert status_of(f.setReal, [vr["F"]], [1.0]) == 4
+            assert all(math.isfinite(x) for x in f.getReal(reals))
+            f.setReal([vr["x"], vr["v"]], [0.02, 0.0])
+            f.doStep(1e-3, 1e-3)
+            f.terminate(); f.freeInstance(); gc.collect()
+        print("survived")
+    """)
+    assert_clean(rc, out, err)
+    assert "survived" in out
+    assert "input x = 1e+300 m is out of range: must be >= -1 and <= 2" in out
+    assert "input v = 1e+300 m/s is out of range: must be >= -100 and <= 100" in out
+    assert "value reference 10000 is not a Real variable" in out
+    assert "F is an output and cannot be set" in out
+
+
+# ---------------------------------------------------------------- 5. value references
+#: value references of every variable as released (the committed model descriptions
+#: before any variable was added): they must never move
+PINNED = {
+    "SpEhsa": "r_pp r_pl k_ec k_mul eta_pp eta_ec eta_mul J_pl J_pp J_ec J_mul J_gen K_gen K_i R_i L_i R_comp"
+              " R_ext V_f T_cu f_vi omega_eps k_c c_c backlash stroke k_stop c_stop load_mode efficiency_model"
+              " output_mode h_max h_warn x v R_load v_bus F F_end F_mean F_stop omega_gen u_gen i_gen i_dc"
+              " P_elec P_mech E_mech E_elec E_loss E_stored E_gear E_fric E_copper d_belt stop_hits m_eq"
+              " c_eq_comp c_eq_ext",
+    "BatteryCircuit": "C_bus Q_nom soc0 R_0 R_1 C_1 R_s V_max V_rec dump_latch V_dump R_slope R_dump P_aux_nom"
+                      " V_lvd V_lvd_on h_int R_src i_in v_bus v_batt u_oc v_1 soc i_batt i_dump i_aux v_set"
+                      " P_in P_batt P_dump P_aux E_in E_batt E_dump E_aux E_loss E_stored charge_open aux_on"
+                      " cutoffs h_couple_max tau_bus",
+    "RoadProfile": "mode road_class seed speed wheelbase n_min n_max waviness length dx ramp x_obstacle"
+                   " bump_length bump_height cleat_length cleat_height z_front z_rear dz_front dz_rear s delay"
+                   " sigma_z dx_grid",
+    "Motorcycle4Dof": "m_body J_body m_wheel_front m_wheel_rear wheelbase cg_from_rear g k_tyre_front k_tyre_rear"
+                      " c_tyre_front c_tyre_rear fork_angle k_fork c_fork_comp c_fork_ext fork_travel sag_front"
+                      " k_stop_front c_stop_front leverage_ratio k_rear stroke_rear sag_rear rear_damper"
+                      " c_oil_comp c_oil_ext rear_stops k_stop_rear c_stop_rear h_max max_depth max_depth_dir"
+                      " v_eps z_road_front z_road_rear dz_road_front dz_road_rear F_shock x_shock v_shock"
+                      " a_body z_body pitch dz_body pitch_rate z_wheel_front z_wheel_rear x_fork v_fork"
+                      " F_tyre_front F_tyre_rear contact_front contact_rear F_spring_rear F_oil P_front E_front"
+                      " P_tyre E_tyre P_rear E_rear E_stop W_road W_shock E_mech E_residual preload_front"
+                      " preload_rear F_tyre_front_static F_tyre_rear_static wheel_rate_front wheel_rate_rear"
+                      " wheel_travel_rear zeta_rear_comp zeta_rear_ext zeta_front_comp zeta_front_ext",
+}
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_value_references_never_move(name):
+    """Every released variable keeps its value reference (0, 1, 2, ... in the pinned
+    order) in the committed FMU; anything new comes after them."""
+    md = read_model_description(str(FMUS / f"{name}.fmu"))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    pinned = PINNED[name].split()
+    assert [vr[n] for n in pinned] == list(range(len(pinned)))
+    assert all(r >= len(pinned) for n, r in vr.items() if n not in pinned)
+
+
+def test_a_later_release_goes_after_every_released_variable():
+    """The declaration order is append-only: a parameter of release 1 added to the
+    table's front still gets a value reference after all release-0 variables."""
+    from fmu_src.fmi.table import Param
+    from fmu_src.SpEhsa import SpEhsa
+
+    class Later(SpEhsa):
+        TABLE = [Param("new_param", 1.0, "1", "added later", "test", 0.0, 2.0, release=1)] + list(SpEhsa.TABLE)
+        VARIABLES = SpEhsa.VARIABLES
+
+    names = [d.name for d in Later.declarations()]
+    assert names[:-1] == PINNED["SpEhsa"].split() and names[-1] == "new_param"
