@@ -85,6 +85,12 @@ def _c_double(x):
     return repr(float(x))
 
 
+def _c_string(text):
+    if text is None:
+        return "NULL"
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
 def tables(model):
     """(variables.h, variables.c) text of ``model``, from its slave class."""
     cls = slave_class(model)
@@ -98,15 +104,19 @@ def tables(model):
     h = [head, f"#ifndef {guard}", f"#define {guard}", ""]
     for v in vs:
         h.append(f"#define VR_{v.name} {v.value_reference}u")
-    h += ["", f"#define N_VARIABLES {len(vs)}", f"#define TIME_VALUE_REFERENCE {md.TIME_VALUE_REFERENCE}u",
-          "", f"#endif /* {guard} */", ""]
+    h += ["", f"#define N_VARIABLES {len(vs)}", f"#define TIME_VALUE_REFERENCE {md.TIME_VALUE_REFERENCE}u"]
+    if getattr(cls, "SUBSTEP", None):
+        h.append(f'#define MODEL_SUBSTEP_NAME "{cls.SUBSTEP}"')
+    envelope = list(getattr(cls, "ENVELOPE", ()))
+    h += [f"#define N_ENVELOPE {len(envelope)}", "", f"#endif /* {guard} */", ""]
     c = [head, "#include <math.h>", "#include <stddef.h>", "", '#include "model.h"', "",
          "const VariableInfo modelVariables[N_VARIABLES] = {"]
     kinds = {"real": "KIND_REAL", "integer": "KIND_INTEGER"}
     caus = {"parameter": "CAUSALITY_PARAMETER", "input": "CAUSALITY_INPUT", "output": "CAUSALITY_OUTPUT",
             "calculatedParameter": "CAUSALITY_CALCULATED"}
-    for v, d in zip(vs, decls):
-        assert v.name == d.name
+    by_name = {d.name: d for d in decls}
+    for v in vs:
+        d = by_name[v.name]
         if v.causality == "parameter":
             where = f"offsetof(ModelData, p.{v.name})"
         elif v.causality == "input":
@@ -116,8 +126,22 @@ def tables(model):
         start = d.value if v.causality == "parameter" else (d.start if v.causality == "input" else 0.0)
         c.append(f'    {{"{v.name}", "{v.unit}", {kinds[v.kind]}, {caus[v.causality]}, {int(v.enumeration)},'
                  f" {_c_double(d.lo)}, {_c_double(d.hi)}, {int(getattr(d, 'lo_open', False))},"
-                 f" {int(getattr(d, 'hi_open', False))}, {_c_double(start)}, {where}}},")
+                 f" {int(getattr(d, 'hi_open', False))}, {_c_double(start)}, {where},"
+                 f" {_c_string(getattr(d, 'reason', None))}}},")
     c += ["};", "", "const size_t modelVariableCount = N_VARIABLES;", ""]
+    # the envelope (fmu_src/fmi/envelope.py Bound): a bound that is a function of the
+    # parameters, or a value that is not an output, is the model's (envelopeEntry)
+    vr = {v.name: v.value_reference for v in vs}
+    c.append(f"const EnvelopeInfo modelEnvelope[{max(len(envelope), 1)}] = {{")
+    for b in envelope:
+        custom = callable(b.lo) or callable(b.hi) or b.name not in vr
+        lo = "NAN" if callable(b.lo) else _c_double(b.lo)
+        hi = "NAN" if callable(b.hi) else _c_double(b.hi)
+        c.append(f'    {{"{b.name}", "{b.unit}", {vr.get(b.name, -1) if not custom else -1}, {lo}, {hi},'
+                 f" {_c_string(b.reason)}, {int(custom)}}},")
+    if not envelope:
+        c.append('    {"", "", -1, 0.0, 0.0, "", 0},')
+    c += ["};", "", "const size_t modelEnvelopeCount = N_ENVELOPE;", ""]
     return "\n".join(h), "\n".join(c)
 
 

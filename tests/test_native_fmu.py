@@ -40,9 +40,7 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
 from fmu_src.BatteryCircuit import BatteryCircuit
-from fmu_src.battery.params import BY_NAME as BATTERY_PARAMS
 from fmu_src.battery.params import DEFAULTS as BATTERY_DEFAULTS
-from fmu_src.battery.params import cross_check as battery_cross_check
 from harness import native_build
 
 from conftest import FMUS, ROOT
@@ -167,9 +165,9 @@ def test_battery_equals_the_python_fmu(case):
 class Host:
     """One native FMU instance through FMPy's low-level API, with its log captured."""
 
-    def __init__(self, model, fmi, logging_on=False, guid=None, name="native"):
+    def __init__(self, model, fmi, logging_on=False, guid=None, name="native", path=None):
         self.fmi = fmi
-        self.path = native_fmu(model, fmi)
+        self.path = path or native_fmu(model, fmi)
         self.md = read_model_description(str(self.path))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.kind = {v.name: v.type for v in self.md.modelVariables}
@@ -240,56 +238,98 @@ def fmi(request):
     return request.param
 
 
-def test_parameter_out_of_range_is_an_error_naming_it(fmi):
-    """Logging off; every out-of-range parameter named, as Param.check words it; then
-    the instance is reset, set right and runs; freeInstance after all of it."""
-    h = Host("BatteryCircuit", fmi, logging_on=False)
-    if fmi == 2:
-        h.fmu.setupExperiment(startTime=0.0)
-        h.fmu.enterInitializationMode()
-    else:
-        h.fmu.enterInitializationMode(startTime=0.0)
-    h.set(C_bus=0.0, soc0=1.5, h_int=float("nan"))
-    with pytest.raises(FMICallException) as e:
-        h.fmu.exitInitializationMode()
-    assert _status(e) == 3
-    expected = "parameters refused: " + "; ".join(
-        [BATTERY_PARAMS["C_bus"].check(0.0), BATTERY_PARAMS["soc0"].check(1.5),
-         BATTERY_PARAMS["h_int"].check(float("nan"))])
-    assert h.messages() == [expected]
-    assert "C_bus = 0.0 F is out of range: must be > 0" in expected
-    h.fmu.reset()
-    h.init(C_bus=0.05)
-    h.set(i_in=1.0)
-    h.step(0.0, 1e-3)
-    assert h.get("v_bus") > 12.0
+# Refusal scenarios, each run through the Python FMU (logging on: pythonfmu forwards
+# messages only then) and the native FMI 2.0 and 3.0 FMUs (logging off: the native ones
+# log errors whatever the debug logging). Each does its calls and returns nothing; a
+# refused call raises FMICallException, which the runner records with its status.
+def _init_with(**values):
+    def run(h):
+        h.init(**values)
+    return run
+
+
+def _step_with(steps, **init):
+    """init, then doStep(t, h) for each (t, h, inputs) of steps"""
+    def run(h):
+        h.init(**init)
+        for t, dt, inputs in steps:
+            h.set(**inputs)
+            h.step(t, dt)
+    return run
+
+
+def _after_init(action):
+    def run(h):
+        h.init()
+        action(h)
+    return run
+
+
+def _get_real(vr):
+    def act(h):
+        (h.fmu.getReal if h.fmi == 2 else h.fmu.getFloat64)([vr])
+    return act
+
+
+REFUSALS = {
+    "parameters out of range": _init_with(C_bus=0.0, soc0=1.5, h_int=float("nan"), Q_nom=-2.0),
+    "cross checks": _init_with(V_rec=14.5, R_slope=0.3, R_dump=0.25),
+    "range before the cross checks": _init_with(V_rec=14.5, dump_latch=2),
+    "start value": _init_with(i_in=-1.0),
+    "input NaN": _step_with([(0.0, 1e-3, {"i_in": 1.0}), (1e-3, 1e-3, {"i_in": float("nan")})]),
+    "input above 1 kA": _step_with([(0.0, 1e-3, {"i_in": 1000.5})]),
+    "step size 0": _step_with([(0.0, 0.0, {})]),
+    "step size -1 ms": _step_with([(0.0, -1e-3, {})]),
+    "step size inf": _step_with([(0.0, float("inf"), {})]),
+    "communication point skips": _step_with([(0.0, 1e-3, {}), (2e-3, 1e-3, {})]),
+    "communication point goes back": _step_with([(0.0, 1e-3, {}), (1e-3, 1e-3, {}), (1e-3 - 1e-4, 1e-3, {})]),
+    "too many substeps": _step_with([(0.0, 100_001 * 5e-4, {})]),
+    # a full battery (charge path open) and a dump of 1 kOhm: 1 kA charges 0.1 mF to 10 kV
+    "state leaves its envelope": _step_with([(0.0, 1e-3, {"i_in": 1000.0})], soc0=1.0, C_bus=1e-4,
+                                            R_slope=998.0, R_dump=999.0),
+    "doStep before initialisation": lambda h: h.step(0.0, 1e-3),
+    "an output set": _after_init(lambda h: h.set(v_bus=1.0)),
+    "a calculated parameter set": _after_init(lambda h: h.set(tau_bus=1.0)),
+    "a parameter after initialisation": _after_init(lambda h: h.set(C_bus=0.2)),
+    "unknown value reference": _after_init(_get_real(10_000)),
+    "an Integer read as Real": _after_init(_get_real(40)),
+}
+
+
+def _refusal_log(path, fmi, scenario, logging_on):
+    h = Host("BatteryCircuit", fmi, logging_on=logging_on, path=path)
+    status = None
+    try:
+        REFUSALS[scenario](h)
+    except FMICallException as e:
+        status = e.status
+    errors = h.messages(3)
+    v = h.get("v_bus") if h.fmi == 2 or status is not None else None
     h.free()
+    return status, errors, v
 
 
-def test_cross_check_and_enumeration_range(fmi):
-    h = Host("BatteryCircuit", fmi)
-    bad = dict(BATTERY_DEFAULTS, V_rec=14.5)
-    with pytest.raises(FMICallException):
-        h.init(V_rec=14.5, dump_latch=2)
-    # the range checks come first; the cross checks only when every value is in range
-    assert h.messages() == ["parameters refused: " + BATTERY_PARAMS["dump_latch"].check(2)]
-    h.fmu.reset()
-    h.log.clear()
-    with pytest.raises(FMICallException):
-        h.init(V_rec=14.5)
-    assert h.messages() == ["parameters refused: " + "; ".join(battery_cross_check(bad))]
-    h.free()
-
-
-def _python_input_reason(i_in):
-    return BatteryCircuit.check_inputs(type("S", (), {"i_in": i_in})())
+@pytest.mark.parametrize("scenario", list(REFUSALS))
+def test_refusals_are_errors_worded_as_the_python_fmus(scenario):
+    """The native FMU refuses with fmi2Error / fmi3Error (the Python FMU, bound by
+    pythonfmu 0.7.0: Discard from doStep, Fatal elsewhere) and logs the Python FMU's
+    message word for word (values as Python's repr writes them), with logging off; the
+    instance stays usable (read after the refusal, freed)."""
+    py_status, py_errors, _ = _refusal_log(FMUS / "BatteryCircuit.fmu", 2, scenario, True)
+    assert py_status in (2, 4) and len(py_errors) == 1, (py_status, py_errors)
+    for fmi in (2, 3):
+        status, errors, _ = _refusal_log(None, fmi, scenario, False)
+        assert status == 3, (fmi, status)
+        assert errors == py_errors, fmi
 
 
 @pytest.mark.parametrize("value", [-1.0, -0.1, -1e-05, -1e-300, -5e-324, -123456789.125, -1e16,
-                                   -1234567890123456.7, -2.5e22, float("-inf"), float("nan")])
-def test_bad_input_is_an_error_worded_as_python(value):
-    """The message names the value as Python's repr does (the glue's pyRepr), at doStep
-    (as the Python slave checks), status Error, and the step is not taken."""
+                                   -1234567890123456.7, -2.5e22, 1e300, 1000.0000000000001, float("-inf")])
+def test_values_are_written_as_python_repr(value):
+    """A refused input's value through the message, against the Python FMU's (the glue's
+    pyRepr: shortest round-trip digits, fixed notation for exponents -4..15); the step
+    is not taken and the instance runs on."""
+    _, py_errors, _ = _refusal_log(FMUS / "BatteryCircuit.fmu", 2, "input NaN", True)
     for fmi in (2, 3):
         h = Host("BatteryCircuit", fmi)
         h.init()
@@ -299,40 +339,41 @@ def test_bad_input_is_an_error_worded_as_python(value):
         h.set(i_in=value)
         with pytest.raises(FMICallException) as e:
             h.step(1e-3, 1e-3)
-        assert _status(e) == 3
-        assert h.messages() == [f"doStep at t = {1e-3:g} s refused: {_python_input_reason(value)}"]
+        assert e.value.status == 3
+        reason = BatteryCircuit.VARIABLES[0].check(value)
+        assert h.messages() == [f"doStep at t = {1e-3!r} s refused: {reason}"]
+        assert repr(value) in reason
         assert h.get("v_bus") == v
         h.set(i_in=2.0)
         h.step(1e-3, 1e-3)          # usable again
         h.free()
+    assert py_errors[0].startswith("doStep at t = 0.001 s refused: input i_in = nan A")
 
 
-def test_refused_calls(fmi):
-    """Bad step sizes, an output set, a parameter set after initialisation, a wrong
-    type, an unknown value reference: each an Error with its reason; a wrong GUID
-    gives no instance."""
-    h = Host("BatteryCircuit", fmi)
-    h.init()
-    for step in (0.0, -1e-3, float("inf")):
-        with pytest.raises(FMICallException):
-            h.step(0.0, step)
-    assert h.messages() == [f"communication step size = {s!r} s refused: must be finite and > 0"
-                            for s in (0.0, -1e-3, float("inf"))]
-    h.log.clear()
-    for name, value in (("v_bus", 1.0), ("C_bus", 1.0)):
-        with pytest.raises(FMICallException):
-            h.set(**{name: value})
-    assert "v_bus (value reference" in h.messages()[0] and "cannot be set" in h.messages()[0]
-    assert "parameter C_bus" in h.messages()[1] and "fixed" in h.messages()[1]
-    with pytest.raises(FMICallException):
-        (h.fmu.getReal if fmi == 2 else h.fmu.getFloat64)([10_000])
-    assert "no variable has value reference 10000" in h.messages()[-1]
-    with pytest.raises(FMICallException):
-        (h.fmu.getReal if fmi == 2 else h.fmu.getFloat64)([h.vr["cutoffs"]])
-    assert "cutoffs" in h.messages()[-1] and "Integer" in h.messages()[-1]
-    h.free()
+def test_wrong_guid_gives_no_instance(fmi):
     with pytest.raises(Exception):
         Host("BatteryCircuit", fmi, guid="{00000000-0000-0000-0000-000000000001}")
+
+
+def test_refused_step_leaves_the_state_as_it_was(fmi):
+    """After the envelope refusal the instance is the one before the step: the same
+    step with a sane input gives what a fresh instance gives."""
+    ref = Host("BatteryCircuit", fmi)
+    ref.init(soc0=0.6)
+    ref.set(i_in=5.0)
+    ref.step(0.0, 1e-3)
+    expect = [ref.get(n) for n in ("v_bus", "soc", "E_in", "E_loss")]
+    ref.free()
+    h = Host("BatteryCircuit", fmi)
+    h.init(soc0=0.6)
+    h.set(i_in=5.0)
+    with pytest.raises(FMICallException):
+        h.step(0.0, 1e-3 * 100_001 * 10)        # too many substeps: refused before any physics
+    with pytest.raises(FMICallException):
+        h.step(5e-4, 1e-3)                      # not the FMU's time
+    h.step(0.0, 1e-3)
+    assert [h.get(n) for n in ("v_bus", "soc", "E_in", "E_loss")] == expect
+    h.free()
 
 
 def _drive(h, k0, k1, h_step=1e-3):
@@ -373,9 +414,9 @@ def test_foreign_or_damaged_state_is_refused():
     blob2 = bytes(a2.fmu.serializeFMUstate(a2.fmu.getFMUstate()))
     blob3 = bytes(a3.fmu.serializeFMUState(a3.fmu.getFMUState()))
     cases = {
-        "other FMI version": (blob3, "saved by the FMU of GUID"),
+        "other FMI version": (blob3, "saved by a different build of BatteryCircuit"),
         "truncated": (blob2[:-8], "bytes, a state of this FMU has"),
-        "not a state": (b"\0" * 64, "not a serialised state"),
+        "not a state": (b"\0" * 64, "is not a valid FMU state"),
         "changed byte": (blob2[:300] + bytes([blob2[300] ^ 1]) + blob2[301:], "checksum"),
     }
     for case, (blob, words) in cases.items():

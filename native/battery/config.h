@@ -21,4 +21,10 @@ typedef struct {
     Circuit c;            /* the physics (native/battery/circuit.h) */
 } ModelData;
 
+/* what a refused step puts back (BatteryCircuit.STATE and the warnings given) */
+typedef struct {
+    CircuitState s;
+    int warned_h_couple;
+} ModelSnapshot;
+
 #endif /* BATTERY_CONFIG_H */

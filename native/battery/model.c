@@ -105,21 +105,36 @@ Status checkParameters(ModelInstance *comp, char *msg, size_t msg_size)
     return used ? Error : OK;
 }
 
-/* BatteryCircuit.check_inputs */
+/* BatteryCircuit checks its input against its declared range (PhysicsSlave.check_inputs) */
 Status checkInputs(ModelInstance *comp, char *msg, size_t msg_size)
 {
-    char a[40];
-    const double value = M(i_in);
-    if (!isfinite(value)) {
-        snprintf(msg, msg_size, "input i_in = %s A is not finite", pyRepr(value, a, sizeof a));
-        return Error;
-    }
-    if (value < 0.0) {
-        snprintf(msg, msg_size, "input i_in = %s A must be >= 0: a bridge rectifier cannot draw current"
-                 " from the DC link", pyRepr(value, a, sizeof a));
-        return Error;
-    }
-    return OK;
+    return checkInputRanges(comp, msg, msg_size);
+}
+
+/* BatteryCircuit.substep: h_int or the fastest bus time constant (circuit._derive) */
+double modelSubstep(ModelInstance *comp)
+{
+    return M(c).h_sub;
+}
+
+/* the envelope is constant bounds on outputs: no custom entry */
+void envelopeEntry(ModelInstance *comp, size_t k, double *value, double *lo, double *hi)
+{
+    (void)comp;
+    (void)k;
+    *value = *lo = *hi = NAN;
+}
+
+void saveSnapshot(ModelInstance *comp, ModelSnapshot *snap)
+{
+    snap->s = M(c).s;
+    snap->warned_h_couple = M(warned_h_couple);
+}
+
+void restoreSnapshot(ModelInstance *comp, const ModelSnapshot *snap)
+{
+    M(c).s = snap->s;
+    M(warned_h_couple) = snap->warned_h_couple;
 }
 
 /* BatteryCircuit.make_physics */

@@ -53,7 +53,19 @@ typedef struct {
     int lo_open, hi_open;          /* exclusive ends */
     double start;                  /* parameters and inputs */
     ptrdiff_t offset;              /* parameters and inputs: place in ModelData; else -1 */
+    const char *reason;            /* inputs: why the range (Var.reason), or NULL */
 } VariableInfo;
+
+/* one bound of the physical envelope of the state after a step (generated from the
+ * slave's ENVELOPE, fmu_src/fmi/envelope.py Bound) */
+typedef struct {
+    const char *name;
+    const char *unit;
+    int vr;                        /* the output it checks; custom entries: -1 */
+    double lo, hi;                 /* inclusive; custom entries: from envelopeEntry */
+    const char *reason;
+    int custom;                    /* value or bounds computed by the model (envelopeEntry) */
+} EnvelopeInfo;
 
 /* the longest log line the glue formats */
 #define MODEL_MSG_MAX 16384
@@ -81,9 +93,11 @@ typedef struct {
 
 /* ---------------------------------------------------------- model.c supplies */
 
-/* the variables of the model description (generated) */
+/* the variables of the model description and the envelope (generated) */
 extern const VariableInfo modelVariables[];
 extern const size_t modelVariableCount;
+extern const EnvelopeInfo modelEnvelope[];
+extern const size_t modelEnvelopeCount;
 
 /* every parameter and input at its start value; the physics not started
  * (called at instantiation and reset, after ModelData was zeroed) */
@@ -98,8 +112,21 @@ Status getOutputInteger(ModelInstance *comp, unsigned vr, int *value, char *msg,
  * OK, or Error with the reasons joined by "; " in msg */
 Status checkParameters(ModelInstance *comp, char *msg, size_t msg_size);
 
-/* the inputs as they are now: OK, or Error with the one-line reason in msg */
+/* the inputs as they are now: OK, or Error with the one-line reason in msg (the
+ * slave's check_inputs; checkInputRanges is the default, PhysicsSlave.check_inputs) */
 Status checkInputs(ModelInstance *comp, char *msg, size_t msg_size);
+
+/* the internal substep [s] a communication step is divided into, or 0 if the model
+ * has none (PhysicsSlave.substep; its name MODEL_SUBSTEP_NAME, variables.h) */
+double modelSubstep(ModelInstance *comp);
+
+/* a custom envelope entry k (EnvelopeInfo.custom): its value and bounds */
+void envelopeEntry(ModelInstance *comp, size_t k, double *value, double *lo, double *hi);
+
+/* what a refused step puts back (PhysicsSlave.snapshot/restore; ModelSnapshot in
+ * config.h): the physics' state proper and the warnings given */
+void saveSnapshot(ModelInstance *comp, ModelSnapshot *snap);
+void restoreSnapshot(ModelInstance *comp, const ModelSnapshot *snap);
 
 /* exit of initialisation: build and start the physics from the checked
  * parameters and inputs */
@@ -123,6 +150,9 @@ void logMessage(ModelInstance *comp, Status status, const char *fmt, ...)
 /* Python's repr() of a double ("0.1", "1e-05", "100.0", "nan", "-inf"), so that
  * a message names a value as the Python FMU's does */
 const char *pyRepr(double x, char *buf, size_t size);
+
+/* Var.check of every input, in order: the first reason, or OK */
+Status checkInputRanges(ModelInstance *comp, char *msg, size_t msg_size);
 
 /* the variable of value reference vr, or NULL */
 const VariableInfo *findVariable(unsigned vr);

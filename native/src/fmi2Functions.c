@@ -174,7 +174,7 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     if (nvr == 0)
         return fmi2OK;
     NOT_NULL("fmi2GetBoolean", vr);
-    logMessage(S, Error, "fmi2GetBoolean: no variable is a Boolean (value reference %u)", (unsigned)vr[0]);
+    logMessage(S, Error, "this FMU has no Boolean variables");
     return fmi2Error;
 }
 
@@ -185,7 +185,7 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     if (nvr == 0)
         return fmi2OK;
     NOT_NULL("fmi2GetString", vr);
-    logMessage(S, Error, "fmi2GetString: no variable is a String (value reference %u)", (unsigned)vr[0]);
+    logMessage(S, Error, "this FMU has no String variables");
     return fmi2Error;
 }
 
@@ -226,7 +226,7 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     if (nvr == 0)
         return fmi2OK;
     NOT_NULL("fmi2SetBoolean", vr);
-    logMessage(S, Error, "fmi2SetBoolean: no variable is a Boolean (value reference %u)", (unsigned)vr[0]);
+    logMessage(S, Error, "this FMU has no Boolean variables");
     return fmi2Error;
 }
 
@@ -237,7 +237,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     if (nvr == 0)
         return fmi2OK;
     NOT_NULL("fmi2SetString", vr);
-    logMessage(S, Error, "fmi2SetString: no variable is a String (value reference %u)", (unsigned)vr[0]);
+    logMessage(S, Error, "this FMU has no String variables");
     return fmi2Error;
 }
 
@@ -378,7 +378,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
     (void)noSetFMUStatePriorToCurrentPoint;
-    CHECK("fmi2DoStep", StepMode);
+    if (c == NULL)
+        return fmi2Error;       /* the call sequence: doStep's own refusal (instance.c) */
     return (fmi2Status)doStep(S, currentCommunicationPoint, communicationStepSize);
 }
 

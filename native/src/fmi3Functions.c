@@ -349,7 +349,8 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                       fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime)
 {
     Status s;
-    CHECK("fmi3DoStep", StepMode);
+    if (instance == NULL)
+        return fmi3Error;       /* the call sequence: doStep's own refusal (instance.c) */
     s = doStep(S, currentCommunicationPoint, communicationStepSize);
     if (eventHandlingNeeded)
         *eventHandlingNeeded = fmi3False;

@@ -124,52 +124,37 @@ static int *intAt(ModelInstance *comp, const VariableInfo *v)
     return (int *)((char *)&comp->modelData + v->offset);
 }
 
-static const char *causalityName(VariableCausality c)
-{
-    switch (c) {
-    case CAUSALITY_PARAMETER: return "parameter";
-    case CAUSALITY_INPUT: return "input";
-    case CAUSALITY_OUTPUT: return "output";
-    default: return "calculated parameter";
-    }
-}
-
 /* the variable vr for a set or get of kind (asEnumeration: FMI 3.0 Enumeration
- * access); NULL after logging why */
-static const VariableInfo *lookup(ModelInstance *comp, const char *f, unsigned vr, VariableKind kind,
-                                  int asEnumeration)
+ * access); NULL after logging why (PhysicsSlave._lookup) */
+static const VariableInfo *lookup(ModelInstance *comp, unsigned vr, VariableKind kind, int asEnumeration,
+                                  int setting)
 {
     const VariableInfo *v = findVariable(vr);
-    const char *want = kind == KIND_REAL ? "Real" : "Integer";
-    if (v == NULL) {
-        logMessage(comp, Error, "%s: no variable has value reference %u (%s has 0..%u)", f, vr, MODEL_NAME,
-                   (unsigned)modelVariableCount - 1);
-        return NULL;
-    }
-    if (v->kind != kind) {
-        logMessage(comp, Error, "%s: variable %s (value reference %u) is %s, not %s", f, v->name, vr,
-                   v->kind == KIND_REAL ? "a Real" : "an Integer", want);
+    if (v == NULL || v->kind != kind) {
+        logMessage(comp, Error, "value reference %u is not a%s variable of %s", vr,
+                   kind == KIND_REAL ? " Real" : "n Integer", MODEL_NAME);
         return NULL;
     }
     if (comp->fmiVersion == 3 && kind == KIND_INTEGER && v->enumeration != asEnumeration) {
-        logMessage(comp, Error, "%s: variable %s (value reference %u) is %s: use fmi3%sInt%s", f, v->name, vr,
-                   v->enumeration ? "an Enumeration" : "an Int32", f[0] == 's' ? "Set" : "Get",
+        logMessage(comp, Error, "%s (value reference %u) is %s: use fmi3%sInt%s", v->name, vr,
+                   v->enumeration ? "an Enumeration" : "an Int32", setting ? "Set" : "Get",
                    v->enumeration ? "64" : "32");
         return NULL;
     }
     return v;
 }
 
-static Status settable(ModelInstance *comp, const char *f, const VariableInfo *v, unsigned vr)
+/* PhysicsSlave._set: parameters before the end of initialisation, inputs always */
+static Status settable(ModelInstance *comp, const VariableInfo *v, const char *value)
 {
     if (v->causality == CAUSALITY_OUTPUT || v->causality == CAUSALITY_CALCULATED) {
-        logMessage(comp, Error, "%s: variable %s (value reference %u) is an %s: it cannot be set", f, v->name,
-                   vr, causalityName(v->causality));
+        logMessage(comp, Error, "%s is an %s and cannot be set", v->name,
+                   v->causality == CAUSALITY_OUTPUT ? "output" : "calculatedParameter");
         return Error;
     }
     if (v->causality == CAUSALITY_PARAMETER && !(comp->state & (Instantiated | InitializationMode))) {
-        logMessage(comp, Error, "%s: parameter %s (value reference %u) is fixed: it can be set only before"
-                   " the end of initialisation", f, v->name, vr);
+        logMessage(comp, Error, "parameter %s cannot be set after initialisation (value %s refused): set it"
+                   " before exitInitializationMode, or reset", v->name, value);
         return Error;
     }
     return OK;
@@ -177,8 +162,9 @@ static Status settable(ModelInstance *comp, const char *f, const VariableInfo *v
 
 Status setReal(ModelInstance *comp, unsigned vr, double value)
 {
-    const VariableInfo *v = lookup(comp, "set", vr, KIND_REAL, 0);
-    if (v == NULL || settable(comp, "set", v, vr) != OK)
+    char text[40];
+    const VariableInfo *v = lookup(comp, vr, KIND_REAL, 0, 1);
+    if (v == NULL || settable(comp, v, pyRepr(value, text, sizeof text)) != OK)
         return Error;
     *realAt(comp, v) = value;
     return OK;
@@ -186,11 +172,13 @@ Status setReal(ModelInstance *comp, unsigned vr, double value)
 
 Status setInteger(ModelInstance *comp, unsigned vr, long long value, int asEnumeration)
 {
-    const VariableInfo *v = lookup(comp, "set", vr, KIND_INTEGER, asEnumeration);
-    if (v == NULL || settable(comp, "set", v, vr) != OK)
+    char text[40];
+    const VariableInfo *v = lookup(comp, vr, KIND_INTEGER, asEnumeration, 1);
+    snprintf(text, sizeof text, "%lld", value);
+    if (v == NULL || settable(comp, v, text) != OK)
         return Error;
     if (value < -2147483647LL - 1 || value > 2147483647LL) {
-        logMessage(comp, Error, "set: %s = %lld is out of range: must be an Int32", v->name, value);
+        logMessage(comp, Error, "%s = %lld is out of range: must be an Int32", v->name, value);
         return Error;
     }
     *intAt(comp, v) = (int)value;
@@ -207,7 +195,7 @@ Status getReal(ModelInstance *comp, unsigned vr, double *value)
         return OK;
     }
 #endif
-    v = lookup(comp, "get", vr, KIND_REAL, 0);
+    v = lookup(comp, vr, KIND_REAL, 0, 0);
     if (v == NULL)
         return Error;
     if (v->offset >= 0) {
@@ -216,7 +204,7 @@ Status getReal(ModelInstance *comp, unsigned vr, double *value)
     }
     msg[0] = '\0';
     if (getOutputReal(comp, vr, value, msg, sizeof msg) != OK) {
-        logMessage(comp, Error, "get %s: %s", v->name, msg);
+        logMessage(comp, Error, "%s cannot be computed (%s)", v->name, msg);
         return Error;
     }
     return OK;
@@ -225,7 +213,7 @@ Status getReal(ModelInstance *comp, unsigned vr, double *value)
 Status getInteger(ModelInstance *comp, unsigned vr, int *value, int asEnumeration)
 {
     char msg[MODEL_MSG_MAX];
-    const VariableInfo *v = lookup(comp, "get", vr, KIND_INTEGER, asEnumeration);
+    const VariableInfo *v = lookup(comp, vr, KIND_INTEGER, asEnumeration, 0);
     if (v == NULL)
         return Error;
     if (v->offset >= 0) {
@@ -234,7 +222,7 @@ Status getInteger(ModelInstance *comp, unsigned vr, int *value, int asEnumeratio
     }
     msg[0] = '\0';
     if (getOutputInteger(comp, vr, value, msg, sizeof msg) != OK) {
-        logMessage(comp, Error, "get %s: %s", v->name, msg);
+        logMessage(comp, Error, "%s cannot be computed (%s)", v->name, msg);
         return Error;
     }
     return OK;
@@ -353,6 +341,66 @@ static int checkParameter(ModelInstance *comp, const VariableInfo *v, char *buf,
     return 0;
 }
 
+Status checkInputRanges(ModelInstance *comp, char *msg, size_t msg_size)
+{
+    char val[40];
+    size_t i;
+    for (i = 0; i < modelVariableCount; i++) {
+        const VariableInfo *v = &modelVariables[i];
+        double x;
+        if (v->causality != CAUSALITY_INPUT)
+            continue;
+        x = v->kind == KIND_REAL ? *realAt(comp, v) : (double)*intAt(comp, v);
+        if (v->kind == KIND_REAL)
+            pyRepr(x, val, sizeof val);
+        else
+            snprintf(val, sizeof val, "%d", *intAt(comp, v));
+        if (!isfinite(x)) {
+            snprintf(msg, msg_size, "input %s = %s %s is not finite", v->name, val, v->unit);
+            return Error;
+        }
+        if (!(v->lo <= x && x <= v->hi)) {
+            snprintf(msg, msg_size, "input %s = %s %s is out of range: must be >= %g and <= %g%s%s%s", v->name,
+                     val, v->unit, v->lo, v->hi, v->reason ? " (" : "", v->reason ? v->reason : "",
+                     v->reason ? ")" : "");
+            return Error;
+        }
+    }
+    return OK;
+}
+
+/* envelope.violation: the first bound the state breaks, then any output that is not
+ * finite; 0 if the state is inside */
+static int diverged(ModelInstance *comp, char *msg, size_t msg_size)
+{
+    char val[40], tmp[8];
+    size_t k;
+    for (k = 0; k < modelEnvelopeCount; k++) {
+        const EnvelopeInfo *b = &modelEnvelope[k];
+        double value, lo = b->lo, hi = b->hi;
+        if (b->custom)
+            envelopeEntry(comp, k, &value, &lo, &hi);
+        else if (getOutputReal(comp, (unsigned)b->vr, &value, tmp, sizeof tmp) != OK)
+            value = NAN;
+        if (!(lo <= value && value <= hi))
+            return snprintf(msg, msg_size, "%s = %s %s left its envelope [%g, %g] %s (%s)", b->name,
+                            pyRepr(value, val, sizeof val), b->unit, lo, hi, b->unit, b->reason);
+    }
+    for (k = 0; k < modelVariableCount; k++) {
+        const VariableInfo *v = &modelVariables[k];
+        double value;
+        if (v->causality != CAUSALITY_OUTPUT || v->kind != KIND_REAL)
+            continue;
+        if (getOutputReal(comp, (unsigned)k, &value, tmp, sizeof tmp) != OK)
+            value = NAN;
+        if (!isfinite(value))
+            return snprintf(msg, msg_size, "%s = %s %s is not finite", v->name, pyRepr(value, val, sizeof val),
+                            v->unit);
+    }
+    return 0;
+}
+
+/* PhysicsSlave.exit_initialization_mode */
 Status exitInitialization(ModelInstance *comp)
 {
     char msg[MODEL_MSG_MAX], one[512];
@@ -375,13 +423,18 @@ Status exitInitialization(ModelInstance *comp)
         return Error;
     }
     if (checkInputs(comp, msg, sizeof msg) != OK) {
-        logMessage(comp, Error, "%s", msg);
+        logMessage(comp, Error, "start values refused: %s", msg);
         return Error;
     }
     if (startModel(comp, msg, sizeof msg) != OK) {
-        logMessage(comp, Error, "%s", msg);
+        logMessage(comp, Error, "initialisation failed with these parameters (%s)", msg);
         return Error;
     }
+    if (diverged(comp, msg, sizeof msg)) {
+        logMessage(comp, Error, "initial state refused: %s", msg);
+        return Error;
+    }
+    comp->time = comp->startTime;
     comp->state = StepMode;
     return OK;
 }
@@ -401,25 +454,61 @@ static void logLines(ModelInstance *comp, Status status, char *msg)
     }
 }
 
+/* fmi.slave TIME_RTOL, MAX_SUBSTEPS */
+#define TIME_RTOL 1.0e-9
+#define MAX_SUBSTEPS 100000
+
+/* PhysicsSlave.check_call: why doStep(t, h) is refused before any physics, or 0 */
+static int checkCall(ModelInstance *comp, double t, double h, char *msg, size_t msg_size)
+{
+    char a[40], b[40];
+    double h_sub;
+    if (comp->state != StepMode)
+        return snprintf(msg, msg_size, comp->state == Terminated ? "doStep called after terminate"
+                        : "doStep called before a successful exitInitializationMode");
+    if (!(h > 0.0 && isfinite(h)))
+        return snprintf(msg, msg_size, "communication step size = %s s refused: must be finite and > 0",
+                        pyRepr(h, a, sizeof a));
+    if (!(fabs(t - comp->time) <= TIME_RTOL * fmax(fabs(comp->time), h)))
+        return snprintf(msg, msg_size, "communication point %s s is not the FMU's time %s s (tolerance %g of"
+                        " max(|t|, h)): steps must follow each other; go back with setFMUstate or reset",
+                        pyRepr(t, a, sizeof a), pyRepr(comp->time, b, sizeof b), TIME_RTOL);
+#ifdef MODEL_SUBSTEP_NAME
+    h_sub = modelSubstep(comp);
+    if (h > MAX_SUBSTEPS * h_sub)
+        return snprintf(msg, msg_size, "communication step %s s needs %.4g internal substeps of %g s (%s), more"
+                        " than %d: shorten the step", pyRepr(h, a, sizeof a), ceil(h / h_sub), h_sub,
+                        MODEL_SUBSTEP_NAME, MAX_SUBSTEPS);
+#else
+    (void)h_sub;
+#endif
+    return 0;
+}
+
+/* PhysicsSlave.do_step and _guarded_step */
 Status doStep(ModelInstance *comp, double t, double h)
 {
-    char msg[MODEL_MSG_MAX], val[40];
+    char msg[MODEL_MSG_MAX], why[MODEL_MSG_MAX], a[40], b[40];
+    ModelSnapshot snap;
     Status s;
 
-    if (!(h > 0.0 && isfinite(h))) {
-        logMessage(comp, Error, "communication step size = %s s refused: must be finite and > 0",
-                   pyRepr(h, val, sizeof val));
+    msg[0] = '\0';
+    if (checkCall(comp, t, h, msg, sizeof msg) || checkInputs(comp, msg, sizeof msg) != OK) {
+        logMessage(comp, Error, "doStep at t = %s s refused: %s", pyRepr(t, a, sizeof a), msg);
         return Error;
     }
-    msg[0] = '\0';
-    if (checkInputs(comp, msg, sizeof msg) != OK) {
-        logMessage(comp, Error, "doStep at t = %g s refused: %s", t, msg);
-        return Error;
-    }
-    msg[0] = '\0';
+    saveSnapshot(comp, &snap);
+    msg[0] = why[0] = '\0';
     s = doModelStep(comp, t, h, msg, sizeof msg);
-    if (s == Error) {
-        logMessage(comp, Error, "doStep at t = %g s failed: %s", t, msg);
+    if (s == Error)
+        snprintf(why, sizeof why, "the step failed (%s)", msg);
+    else
+        diverged(comp, why, sizeof why);
+    if (why[0]) {
+        restoreSnapshot(comp, &snap);
+        logMessage(comp, Error, "doStep at t = %s s over h = %s s refused: %s; the state is left as it was"
+                   " before the step (a diverging coupling: shorten the step)", pyRepr(t, a, sizeof a),
+                   pyRepr(h, b, sizeof b), why);
         return Error;
     }
     if (s == Warning)
@@ -542,7 +631,7 @@ Status serializeState(ModelInstance *comp, const void *state, unsigned char *out
 Status deserializeState(ModelInstance *comp, const unsigned char *in, size_t size, void **state)
 {
     SavedState s;
-    const char *f = "deserializeFMUState: state refused";
+    const char *f = "deSerializeFMUstate refused";
     char model[H_GUID - H_MODEL], guid[H_CHECK - H_GUID];
 
     if (in == NULL || state == NULL) {
@@ -550,8 +639,8 @@ Status deserializeState(ModelInstance *comp, const unsigned char *in, size_t siz
         return Error;
     }
     if (size < HEADER_SIZE || memcmp(in + H_MAGIC, STATE_MAGIC, sizeof STATE_MAGIC - 1) != 0) {
-        logMessage(comp, Error, "%s: %lu bytes that are not a serialised state of these FMUs (no %s header)",
-                   f, (unsigned long)size, STATE_MAGIC);
+        logMessage(comp, Error, "%s: the state blob (%lu bytes) is not a valid FMU state (no %s header); the"
+                   " instance is unchanged", f, (unsigned long)size, STATE_MAGIC);
         return Error;
     }
     memcpy(model, in + H_MODEL, sizeof model);
@@ -559,32 +648,35 @@ Status deserializeState(ModelInstance *comp, const unsigned char *in, size_t siz
     memcpy(guid, in + H_GUID, sizeof guid);
     guid[sizeof guid - 1] = '\0';
     if (in[H_FORMAT] != STATE_FORMAT) {
-        logMessage(comp, Error, "%s: format version %u, this FMU reads version %u", f, in[H_FORMAT],
-                   STATE_FORMAT);
+        logMessage(comp, Error, "%s: the FMU state has format %s version %u; %s reads %s version %u; the"
+                   " instance is unchanged", f, STATE_MAGIC, in[H_FORMAT], MODEL_NAME, STATE_MAGIC, STATE_FORMAT);
         return Error;
     }
     if (strcmp(model, MODEL_NAME) != 0) {
-        logMessage(comp, Error, "%s: it is a state of model %s, this FMU is %s", f, model, MODEL_NAME);
+        logMessage(comp, Error, "%s: the FMU state belongs to model '%s', not %s; the instance is unchanged", f,
+                   model, MODEL_NAME);
         return Error;
     }
     if (strcmp(guid, MODEL_GUID) != 0) {
-        logMessage(comp, Error, "%s: it was saved by the FMU of GUID %s, this FMU is %s (another build or"
-                   " FMI version)", f, guid, MODEL_GUID);
+        logMessage(comp, Error, "%s: the FMU state was saved by a different build of %s (guid '%s', this FMU"
+                   " '%s'); the instance is unchanged", f, MODEL_NAME, guid, MODEL_GUID);
         return Error;
     }
     if (get64(in + H_PAYLOAD) != sizeof s || size != serializedStateSize()) {
-        logMessage(comp, Error, "%s: %lu bytes, a state of this FMU has %lu", f, (unsigned long)size,
-                   (unsigned long)serializedStateSize());
+        logMessage(comp, Error, "%s: the state blob has %lu bytes, a state of this FMU has %lu; the instance"
+                   " is unchanged", f, (unsigned long)size, (unsigned long)serializedStateSize());
         return Error;
     }
     if (get64(in + H_CHECK) != fnv1a(in + HEADER_SIZE, sizeof s)) {
-        logMessage(comp, Error, "%s: the checksum does not match (the bytes were changed)", f);
+        logMessage(comp, Error, "%s: the state blob's checksum does not match (the bytes were changed); the"
+                   " instance is unchanged", f);
         return Error;
     }
     memcpy(&s, in + HEADER_SIZE, sizeof s);
     if (s.state != Instantiated && s.state != InitializationMode && s.state != StepMode
         && s.state != Terminated) {
-        logMessage(comp, Error, "%s: it holds no valid instance state (%d)", f, s.state);
+        logMessage(comp, Error, "%s: the state blob holds no valid instance state (%d); the instance is"
+                   " unchanged", f, s.state);
         return Error;
     }
     if (*state == NULL && (*state = malloc(sizeof s)) == NULL) {
