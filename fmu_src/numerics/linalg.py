@@ -42,8 +42,17 @@ def solve(a, b):
     return [row[n:] for row in m]
 
 
-def expm(a):
-    """exp(a) by scaling and squaring with a (6,6) Pade approximant."""
+def expm_minus_identity(a):
+    """exp(a) - I, computed without ever forming exp(a), so that its digits survive
+    where exp(a) is close to I (a short step, a slow mode).
+
+    Scaling and squaring with the (6,6) Pade approximant, rearranged for E = exp - I:
+    with the odd part U and the even part V of the approximant, exp(x) ~ (V + U)/(V - U),
+    so exp(x) - I ~ (V - U)^-1 2U, whose size is that of x (no 1 + small to cancel);
+    and exp(2y) - I = (E + I)^2 - I = E^2 + 2E undoes each halving on E itself.
+    exp(a) - I formed as exp(a) less I keeps only |exp(a) - I| / 1e-16 significant
+    digits: a 1e-10 step would keep six.
+    """
     n = len(a)
     norm = max(sum(abs(v) for v in row) for row in a)
     s = max(0, int(math.ceil(math.log2(norm / 0.5))) + 1) if norm > 0.5 else 0
@@ -57,7 +66,15 @@ def expm(a):
     # odd part x (c1 I + c3 x^2 + c5 x^4), even part c0 I + c2 x^2 + c4 x^4 + c6 x^6
     u = matmul(x, _lin(1.0, _lin(c[5], x4, c[3], x2), c[1], eye))
     v = _lin(c[6], x6, 1.0, _lin(c[4], x4, 1.0, _lin(c[2], x2, c[0], eye)))
-    e = solve(_lin(1.0, v, -1.0, u), _lin(1.0, v, 1.0, u))
+    e = solve(_lin(1.0, v, -1.0, u), _lin(2.0, u, 0.0, u))
     for _ in range(s):
-        e = matmul(e, e)
+        e = _lin(1.0, matmul(e, e), 2.0, e)
+    return e
+
+
+def expm(a):
+    """exp(a): I plus ``expm_minus_identity(a)`` (each entry rounded once when I is added)."""
+    e = expm_minus_identity(a)
+    for r, row in enumerate(e):
+        row[r] += 1.0
     return e
