@@ -25,7 +25,7 @@ const VariableInfo modelVariables[N_VARIABLES] = {
     {"V_lvd_on", "V", KIND_REAL, CAUSALITY_PARAMETER, 0, 0.0, 100.0, 1, 0, 12.8, offsetof(ModelData, p.V_lvd_on)},
     {"h_int", "s", KIND_REAL, CAUSALITY_PARAMETER, 0, 0.0, 1.0, 1, 0, 0.0005, offsetof(ModelData, p.h_int)},
     {"R_src", "Ohm", KIND_REAL, CAUSALITY_PARAMETER, 0, 0.0, 1000.0, 1, 0, 0.108, offsetof(ModelData, p.R_src)},
-    {"i_in", "A", KIND_REAL, CAUSALITY_INPUT, 0, 0.0, INFINITY, 0, 0, 0.0, offsetof(ModelData, i_in)},
+    {"i_in", "A", KIND_REAL, CAUSALITY_INPUT, 0, 0.0, 1000.0, 0, 0, 0.0, offsetof(ModelData, i_in)},
     {"v_bus", "V", KIND_REAL, CAUSALITY_OUTPUT, 0, -INFINITY, INFINITY, 0, 0, 0.0, -1},
     {"v_batt", "V", KIND_REAL, CAUSALITY_OUTPUT, 0, -INFINITY, INFINITY, 0, 0, 0.0, -1},
     {"u_oc", "V", KIND_REAL, CAUSALITY_OUTPUT, 0, -INFINITY, INFINITY, 0, 0, 0.0, -1},
