@@ -30,7 +30,6 @@ with fixed timestamps: the same sources give byte-identical FMUs.
 
 import hashlib
 import importlib
-import io
 import math
 import os
 import shutil
@@ -42,6 +41,7 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
+from harness import archive
 from harness import model_description as md
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -68,7 +68,6 @@ LOG_CATEGORIES = (("logEvents", "events of the physics (debug logging)"),
                   ("logStatusWarning", "warnings (always logged)"),
                   ("logStatusError", "errors: refused inputs, parameters and calls (always logged)"))
 
-_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 _GLUE = ("include/model.h", "src/instance.h", "src/instance.c")
 
 
@@ -296,18 +295,6 @@ def universal_macho(slices):
 
 # ------------------------------------------------------------------ the FMU
 
-def _write_zip(path, entries):
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=9) as zf:
-        for name in sorted(entries):
-            info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            info.create_system = 3
-            zf.writestr(info, entries[name])
-    Path(path).write_bytes(buf.getvalue())
-
-
 def fmu_entries(model, fmi, targets=None, compiler=None):
     """Every file of the FMU (archive name -> bytes). ``targets`` (default: all)
     restricts the platforms; ``compiler`` (a command list) replaces zig, for tests."""
@@ -348,7 +335,7 @@ def build_model(model, fmi, dest=OUT, targets=None):
     """Build fmus/native/fmi<fmi>/<model>.fmu (or into dest/fmi<fmi>/); return its path."""
     out = Path(dest) / f"fmi{fmi}" / f"{model}.fmu"
     out.parent.mkdir(parents=True, exist_ok=True)
-    _write_zip(out, fmu_entries(model, fmi, targets))
+    archive.write_zip(out, fmu_entries(model, fmi, targets))
     return out
 
 
