@@ -1,0 +1,137 @@
+#!/usr/bin/env python3
+"""Cost per step of the native FMUs against the Python FMUs, in a plain C host.
+
+One *step* is what a co-simulation host does per communication step: fmi2SetReal of
+the inputs, fmi2DoStep(k h, 1 ms), fmi2GetReal of the outputs
+(benchmarks/c_bench/fmi2_bench.c, compiled here with gcc -O2). Timed:
+
+- native BatteryCircuit (fmus/native/fmi2) and native Trivial (native/trivial, the
+  benchmark's baseline slave benchmarks/trivial/Trivial.py in C on the same glue,
+  built here): the glue's share of a step is the Trivial figure;
+- the Python BatteryCircuit (fmus/BatteryCircuit.fmu) and the Python Trivial (built
+  here by harness.build) in the same host: pythonfmu FMUs need libpython preloaded,
+  and every FMI call from a thread that is not a Python thread pays the interpreter's
+  thread-state switch;
+- with --callgrind: instructions per step of the native FMUs (valgrind
+  --tool=callgrind, the difference of a long and a short run, so the setup cancels).
+
+Inputs: i_in = 20 A + 10 A sin(2 pi t) for BatteryCircuit (charging, no cut-off);
+x = 20 mm + 10 mm sin(2 pi t), v = 0.0628 m/s sin(...) for Trivial. Figures are the
+median of the rounds (the machine is shared: medians, not minima, and both sides
+measured in the same run).
+
+Run: ``.venv/bin/python benchmarks/bench_native.py [--callgrind]``.
+"""
+
+import argparse
+import os
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import zipfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from fmpy import read_model_description  # noqa: E402
+
+from harness import native_build  # noqa: E402
+
+HOST = ROOT / "benchmarks" / "c_bench" / "fmi2_bench.c"
+TRIVIAL_SCRIPT = ROOT / "benchmarks" / "trivial" / "Trivial.py"
+INPUTS = {"BatteryCircuit": {"i_in": (20.0, 10.0)},
+          "Trivial": {"x": (0.02, 0.01), "v": (0.0, 0.0628)}}
+OUTPUTS = {"BatteryCircuit": ("v_bus", "soc", "E_in"), "Trivial": ("F",)}
+
+
+def _unzip(fmu, where):
+    d = Path(where) / Path(fmu).stem / Path(fmu).parent.name
+    zipfile.ZipFile(fmu).extractall(d)
+    return d
+
+
+def _args(fmu_dir, model, steps, rounds):
+    md = read_model_description(str(fmu_dir))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    u = ",".join(f"{vr[n]}={m!r}:{a!r}" for n, (m, a) in INPUTS[model].items())
+    y = ",".join(str(vr[n]) for n in OUTPUTS[model])
+    return ["-d", str(fmu_dir), "-m", model, "-g", md.guid, "-n", str(steps), "-k", str(rounds), "-u", u, "-y", y]
+
+
+def libpython():
+    return Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
+
+
+def time_per_step(exe, fmu_dir, model, steps, rounds, python=False):
+    """Median ns per step over the rounds."""
+    env = dict(os.environ)
+    if python:
+        env["LD_PRELOAD"] = str(libpython())
+    r = subprocess.run([str(exe)] + _args(fmu_dir, model, steps, rounds), capture_output=True, text=True,
+                       env=env, check=True)
+    return statistics.median(float(line.split()[0]) for line in r.stdout.split("\n") if line.strip())
+
+
+def callgrind_ir(exe, fmu_dir, model, n1=1000, n2=6000):
+    """Instructions per step: (Ir(n2 steps) - Ir(n1 steps)) / (n2 - n1)."""
+    irs = []
+    for n in (n1, n2):
+        out = Path(tempfile.gettempdir()) / f"cg.native.{model}.{n}.out"
+        r = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(exe)]
+                           + _args(fmu_dir, model, n, 1), capture_output=True, text=True, check=True)
+        m = re.search(r"Collected : (\d+)", r.stderr)
+        irs.append(int(m.group(1)))
+    return (irs[1] - irs[0]) / (n2 - n1)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--callgrind", action="store_true", help="also count instructions per step")
+    ap.add_argument("--steps", type=int, default=2000, help="steps per round (native: 20x)")
+    ap.add_argument("--rounds", type=int, default=7)
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix="bench_native_") as tmp:
+        tmp = Path(tmp)
+        exe = tmp / "fmi2_bench"
+        subprocess.run(["gcc", "-std=c99", "-O2", f"-I{native_build.fmi_headers()}", str(HOST), "-o", str(exe),
+                        "-ldl", "-lm"], check=True)
+        trivial_native = native_build.build_model("Trivial", 2, dest=tmp / "native",
+                                                  targets=["x86_64-linux-gnu.2.17"])
+        from harness.build import build_model
+        trivial_py = build_model("Trivial", tmp / "python", script=str(TRIVIAL_SCRIPT), packages=())
+        fmus = {("native", "BatteryCircuit"): ROOT / "fmus" / "native" / "fmi2" / "BatteryCircuit.fmu",
+                ("native", "Trivial"): trivial_native,
+                ("Python", "BatteryCircuit"): ROOT / "fmus" / "BatteryCircuit.fmu",
+                ("Python", "Trivial"): trivial_py}
+        dirs = {k: _unzip(f, tmp / k[0]) for k, f in fmus.items()}
+        print(f"us per step (set inputs + doStep 1 ms + get outputs), plain C host, median of {args.rounds}"
+              " rounds")
+        res = {}
+        for (kind, model), d in dirs.items():
+            n = args.steps * (20 if kind == "native" else 1)
+            res[kind, model] = time_per_step(exe, d, model, n, args.rounds, python=kind == "Python") / 1e3
+            print(f"  {kind:7s} {model:15s} {res[kind, model]:9.3f} us")
+        for model in ("BatteryCircuit", "Trivial"):
+            print(f"  Python / native, {model}: {res['Python', model] / res['native', model]:.0f}x")
+        print(f"  native BatteryCircuit / native Trivial: "
+              f"{res['native', 'BatteryCircuit'] / res['native', 'Trivial']:.2f}x")
+        if args.callgrind:
+            if shutil.which("valgrind") is None:
+                print("--callgrind: valgrind not found")
+                return 1
+            print("callgrind, instructions per step (Ir; difference of 6000- and 1000-step runs)")
+            irs = {m: callgrind_ir(exe, dirs["native", m], m) for m in ("BatteryCircuit", "Trivial")}
+            for m, ir in irs.items():
+                print(f"  native {m:15s} {ir:9.0f} Ir")
+            print(f"  BatteryCircuit / Trivial: {irs['BatteryCircuit'] / irs['Trivial']:.2f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
