@@ -54,7 +54,18 @@ MODELS = {
 BENCH_MODELS = {
     "Trivial": (("trivial",), "benchmarks.trivial.Trivial"),
 }
-_SPECS = {**MODELS, **BENCH_MODELS}
+#: model.c and config.h written, the physics not yet complete: tables generated and
+#: model.c compiled by the tests, no FMU built (moves to MODELS when the physics passes
+#: its tests)
+PENDING = {
+    "SpEhsa": (("sp_ehsa", "numerics"), "fmu_src.SpEhsa"),
+}
+_SPECS = {**MODELS, **BENCH_MODELS, **PENDING}
+#: module constants of a slave (its input and envelope bounds) that its model.c uses,
+#: written into variables.h as MODEL_<name>
+CONSTANTS = {
+    "SpEhsa": ("R_LOAD_MAX", "V_MAX", "F_MAX", "V_BUS_MAX", "X_PAST"),
+}
 
 #: zig target -> (FMI 2.0 platform directory, FMI 3.0 platform tuple, file suffix)
 TARGETS = {
@@ -108,6 +119,9 @@ def tables(model):
     h += ["", f"#define N_VARIABLES {len(vs)}", f"#define TIME_VALUE_REFERENCE {md.TIME_VALUE_REFERENCE}u"]
     if getattr(cls, "SUBSTEP", None):
         h.append(f'#define MODEL_SUBSTEP_NAME "{cls.SUBSTEP}"')
+    module = importlib.import_module(_SPECS[model][1])
+    for name in CONSTANTS.get(model, ()):
+        h.append(f"#define MODEL_{name} {_c_double(getattr(module, name))}")
     envelope = list(getattr(cls, "ENVELOPE", ()))
     h += [f"#define N_ENVELOPE {len(envelope)}", "", f"#endif /* {guard} */", ""]
     c = [head, "#include <math.h>", "#include <stddef.h>", "", '#include "model.h"', "",

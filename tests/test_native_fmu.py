@@ -58,10 +58,28 @@ def native_fmu(model, fmi):
 
 # ------------------------------------------------------------------ tables, descriptions
 
-@pytest.mark.parametrize("model", MODELS)
+TABLED = MODELS + sorted(native_build.PENDING) + sorted(native_build.BENCH_MODELS)
+
+
+@pytest.mark.parametrize("model", TABLED)
 def test_c_tables_are_generated_from_the_slave_tables(model):
+    """variables.h/.c of every native model (those built, those whose physics is in
+    progress, the benchmark's) are what the slave's tables give now."""
     assert native_build.tables_fresh(model), (
-        f"native/{native_build.MODELS[model][0][0]}/variables.h/.c are stale: run `python -m harness build`")
+        f"variables.h/.c of {model} are stale: run `python -m harness build`")
+
+
+@pytest.mark.parametrize("model", sorted(native_build.PENDING))
+def test_pending_model_glue_compiles_against_the_physics_api(model, tmp_path):
+    """A model whose physics is in progress: its model.c and tables compile (gcc
+    -Wall -Wextra -Werror) against the glue and the physics headers."""
+    dirs = native_build._SPECS[model][0]
+    (tmp_path / "guid.h").write_text('#define MODEL_GUID "{x}"\n')
+    for f in ("model.c", "variables.c"):
+        subprocess.run(["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-c",
+                        f"-I{tmp_path}", f"-I{ROOT / 'native' / 'include'}", f"-I{ROOT / 'native' / 'src'}",
+                        *[f"-I{ROOT / 'native' / d}" for d in dirs], str(ROOT / "native" / dirs[0] / f),
+                        "-o", str(tmp_path / f"{f}.o")], check=True)
 
 
 def _python_variables(path):

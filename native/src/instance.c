@@ -145,14 +145,19 @@ static const VariableInfo *lookup(ModelInstance *comp, unsigned vr, VariableKind
 }
 
 /* PhysicsSlave._set: parameters before the end of initialisation, inputs always */
-static Status settable(ModelInstance *comp, const VariableInfo *v, const char *value)
+static Status settable(ModelInstance *comp, const VariableInfo *v, double x)
 {
+    char value[40];
     if (v->causality == CAUSALITY_OUTPUT || v->causality == CAUSALITY_CALCULATED) {
         logMessage(comp, Error, "%s is an %s and cannot be set", v->name,
                    v->causality == CAUSALITY_OUTPUT ? "output" : "calculatedParameter");
         return Error;
     }
     if (v->causality == CAUSALITY_PARAMETER && !(comp->state & (Instantiated | InitializationMode))) {
+        if (v->kind == KIND_REAL)
+            pyRepr(x, value, sizeof value);
+        else
+            snprintf(value, sizeof value, "%.0f", x);
         logMessage(comp, Error, "parameter %s cannot be set after initialisation (value %s refused): set it"
                    " before exitInitializationMode, or reset", v->name, value);
         return Error;
@@ -162,9 +167,8 @@ static Status settable(ModelInstance *comp, const VariableInfo *v, const char *v
 
 Status setReal(ModelInstance *comp, unsigned vr, double value)
 {
-    char text[40];
     const VariableInfo *v = lookup(comp, vr, KIND_REAL, 0, 1);
-    if (v == NULL || settable(comp, v, pyRepr(value, text, sizeof text)) != OK)
+    if (v == NULL || settable(comp, v, value) != OK)
         return Error;
     *realAt(comp, v) = value;
     return OK;
@@ -172,10 +176,8 @@ Status setReal(ModelInstance *comp, unsigned vr, double value)
 
 Status setInteger(ModelInstance *comp, unsigned vr, long long value, int asEnumeration)
 {
-    char text[40];
     const VariableInfo *v = lookup(comp, vr, KIND_INTEGER, asEnumeration, 1);
-    snprintf(text, sizeof text, "%lld", value);
-    if (v == NULL || settable(comp, v, text) != OK)
+    if (v == NULL || settable(comp, v, (double)value) != OK)
         return Error;
     if (value < -2147483647LL - 1 || value > 2147483647LL) {
         logMessage(comp, Error, "%s = %lld is out of range: must be an Int32", v->name, value);

@@ -1,0 +1,30 @@
+/* SpEhsa FMU: what the glue (native/src) needs to know of the model.
+ *
+ * ModelData is the whole simulation state, plain data (no pointers): the glue saves
+ * an FMU state as a struct copy of it. Its parameter and input fields are the ones
+ * variables.c (generated from fmu_src/SpEhsa.py) points at: the parameters at
+ * p.<name>, each input at <name>.
+ */
+#ifndef SP_EHSA_CONFIG_H
+#define SP_EHSA_CONFIG_H
+
+#include "absorber.h"
+#include "variables.h"
+
+#define MODEL_IDENTIFIER SpEhsa
+
+typedef struct {
+    SpEhsaParams p;       /* the parameters as set (fmu_src/sp_ehsa/params.py TABLE) */
+    double x, v, R_load, v_bus;   /* inputs */
+    int started;          /* the physics exists (Python: self.physics is not None) */
+    int warned_h_warn;    /* the h_warn warning was logged (Python: warn_once "h_warn") */
+    Absorber a;           /* the physics (native/sp_ehsa/absorber.h) */
+} ModelData;
+
+/* what a refused step puts back (SpEhsa.STATE and the warnings given) */
+typedef struct {
+    AbsorberState s;
+    int warned_h_warn;
+} ModelSnapshot;
+
+#endif /* SP_EHSA_CONFIG_H */

@@ -1,0 +1,216 @@
+/* SpEhsa FMU: the model side of the glue (native/include/model.h), the C image of
+ * fmu_src/SpEhsa.py: the same outputs from the same fields, the same checks with the
+ * same words. The physics is native/sp_ehsa/absorber.h. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "model.h"
+
+void setStartValues(ModelInstance *comp)
+{
+    size_t i;
+    for (i = 0; i < modelVariableCount; i++) {
+        const VariableInfo *v = &modelVariables[i];
+        if (v->offset < 0)
+            continue;
+        if (v->kind == KIND_REAL)
+            *(double *)((char *)&comp->modelData + v->offset) = v->start;
+        else
+            *(int *)((char *)&comp->modelData + v->offset) = (int)v->start;
+    }
+    M(started) = 0;
+    M(warned_h_warn) = 0;
+}
+
+/* SpEhsa._params: the physics' parameters once started */
+static const SpEhsaParams *params(ModelInstance *comp)
+{
+    return M(started) ? &M(a).p : &M(p);
+}
+
+Status getOutputReal(ModelInstance *comp, unsigned vr, double *value, char *msg, size_t msg_size)
+{
+    const Absorber *a = &M(a);
+    const int on = M(started);
+    switch (vr) {
+    case VR_F: *value = on ? a->s.F_out : 0.0; break;
+    case VR_F_end: *value = on ? a->s.F_end : 0.0; break;
+    case VR_F_mean: *value = on ? a->s.F_mean : 0.0; break;
+    case VR_F_stop: *value = on ? a->s.F_stop : 0.0; break;
+    case VR_omega_gen: *value = on ? a->G * a->s.u : 0.0; break;
+    case VR_u_gen: *value = on ? absorber_terminal_voltage(a) : 0.0; break;
+    case VR_i_gen: *value = on ? a->s.i : 0.0; break;
+    case VR_i_dc: *value = (on && a->mode == 2) ? fabs(a->s.i) : 0.0; break;
+    case VR_P_elec: *value = on ? a->s.P_elec : 0.0; break;
+    case VR_P_mech: *value = on ? a->s.P_mech : 0.0; break;
+    case VR_E_mech: *value = on ? a->s.E[TERM_mech] : 0.0; break;
+    case VR_E_elec: *value = on ? a->s.E[TERM_elec] : 0.0; break;
+    case VR_E_loss: *value = on ? absorber_loss_energy(a) : 0.0; break;
+    case VR_E_stored: *value = on ? absorber_stored_energy(a) - a->s.E_stored0 : 0.0; break;
+    case VR_E_gear: *value = on ? a->s.E[TERM_gear] : 0.0; break;
+    case VR_E_fric: *value = on ? a->s.E[TERM_fric] : 0.0; break;
+    case VR_E_copper: *value = on ? a->s.E[TERM_copper] : 0.0; break;
+    case VR_d_belt: *value = on ? a->s.d : 0.0; break;
+    case VR_m_eq: *value = drivetrain_m_eq(params(comp)); break;
+    case VR_c_eq_comp: *value = generator_c_eq(params(comp), params(comp)->R_comp); break;
+    case VR_c_eq_ext: *value = generator_c_eq(params(comp), params(comp)->R_ext); break;
+    default:
+        snprintf(msg, msg_size, "value reference %u is no Real output of SpEhsa", vr);
+        return Error;
+    }
+    return OK;
+}
+
+Status getOutputInteger(ModelInstance *comp, unsigned vr, int *value, char *msg, size_t msg_size)
+{
+    const Absorber *a = &M(a);
+    if (vr == VR_stop_hits) {
+        long long n = M(started) ? a->s.stop_hits : 0;
+        *value = (int)(n > 2147483647LL ? 2147483647LL : n);
+        return OK;
+    }
+    snprintf(msg, msg_size, "value reference %u is no Integer output of SpEhsa", vr);
+    return Error;
+}
+
+/* SpEhsa.check_parameters */
+Status checkParameters(ModelInstance *comp, char *msg, size_t msg_size)
+{
+    char a[40], b[40];
+    const SpEhsaParams *p = &M(p);
+    msg[0] = '\0';
+    if (p->K_i < p->K_gen) {
+        snprintf(msg, msg_size, "K_i = %s N.m/A is below K_gen = %s V.s/rad: the machine would create energy",
+                 pyRepr(p->K_i, a, sizeof a), pyRepr(p->K_gen, b, sizeof b));
+        return Error;
+    }
+    return OK;
+}
+
+/* the declared-range check of one input (Var.check), by value reference */
+static Status checkOne(ModelInstance *comp, unsigned vr, char *msg, size_t msg_size)
+{
+    /* checkInputRanges checks every input; here x and v alone, in that order */
+    const VariableInfo *v = findVariable(vr);
+    double x = *(const double *)((const char *)&comp->modelData + v->offset);
+    char val[40];
+    if (!isfinite(x)) {
+        snprintf(msg, msg_size, "input %s = %s %s is not finite", v->name, pyRepr(x, val, sizeof val), v->unit);
+        return Error;
+    }
+    if (!(v->lo <= x && x <= v->hi)) {
+        snprintf(msg, msg_size, "input %s = %s %s is out of range: must be >= %g and <= %g%s%s%s", v->name,
+                 pyRepr(x, val, sizeof val), v->unit, v->lo, v->hi, v->reason ? " (" : "",
+                 v->reason ? v->reason : "", v->reason ? ")" : "");
+        return Error;
+    }
+    return OK;
+}
+
+/* SpEhsa.check_inputs */
+Status checkInputs(ModelInstance *comp, char *msg, size_t msg_size)
+{
+    char a[40];
+    const double stroke = params(comp)->stroke;
+    const int lm = M(p).load_mode;
+    if (checkOne(comp, VR_x, msg, msg_size) != OK || checkOne(comp, VR_v, msg, msg_size) != OK)
+        return Error;
+    if (!(-MODEL_X_PAST <= M(x) && M(x) <= stroke + MODEL_X_PAST)) {
+        snprintf(msg, msg_size, "input x = %s m is more than %g m past an end stop: must be in [%g, stroke + %g]"
+                 " = [%g, %g] m (a diverging coupling?)", pyRepr(M(x), a, sizeof a), MODEL_X_PAST, -MODEL_X_PAST,
+                 MODEL_X_PAST, -MODEL_X_PAST, stroke + MODEL_X_PAST);
+        return Error;
+    }
+    if (lm == 1 && !(0.0 < M(R_load) && M(R_load) <= MODEL_R_LOAD_MAX)) {
+        snprintf(msg, msg_size, "input R_load = %s Ohm must be in (0, %g] (load_mode 1; %g Ohm is an open circuit)",
+                 pyRepr(M(R_load), a, sizeof a), MODEL_R_LOAD_MAX, MODEL_R_LOAD_MAX);
+        return Error;
+    }
+    if (lm == 2 && !(0.0 <= M(v_bus) && M(v_bus) <= MODEL_V_BUS_MAX)) {
+        snprintf(msg, msg_size, "input v_bus = %s V must be in [0, %g] V (load_mode 2)",
+                 pyRepr(M(v_bus), a, sizeof a), MODEL_V_BUS_MAX);
+        return Error;
+    }
+    return OK;
+}
+
+/* PhysicsSlave.substep: p["h_max"] */
+double modelSubstep(ModelInstance *comp)
+{
+    return M(a).p.h_max;
+}
+
+/* the envelope's entries whose bounds depend on the parameters or whose value is no
+ * output (SpEhsa ENVELOPE: omega_gen within +-V_MAX G, x_end = the hold's end point) */
+void envelopeEntry(ModelInstance *comp, size_t k, double *value, double *lo, double *hi)
+{
+    const Absorber *a = &M(a);
+    const char *name = modelEnvelope[k].name;
+    if (strcmp(name, "omega_gen") == 0) {
+        const double G = drivetrain_gear_ratio(a->p.r_pp, a->p.k_ec, a->p.k_mul);
+        *value = a->G * a->s.u;
+        *lo = -1.0 * MODEL_V_MAX * G;
+        *hi = 1.0 * MODEL_V_MAX * G;
+    } else if (strcmp(name, "x_end") == 0) {
+        *value = a->s.x;
+        *lo = -2.0 * MODEL_X_PAST;
+        *hi = a->p.stroke + 2.0 * MODEL_X_PAST;
+    } else {
+        *value = *lo = *hi = NAN;
+    }
+}
+
+void saveSnapshot(ModelInstance *comp, ModelSnapshot *snap)
+{
+    snap->s = M(a).s;
+    snap->warned_h_warn = M(warned_h_warn);
+}
+
+void restoreSnapshot(ModelInstance *comp, const ModelSnapshot *snap)
+{
+    M(a).s = snap->s;
+    M(warned_h_warn) = snap->warned_h_warn;
+}
+
+/* SpEhsa.make_physics */
+Status startModel(ModelInstance *comp, char *msg, size_t msg_size)
+{
+    (void)msg;
+    (void)msg_size;
+    absorber_init(&M(a), &M(p));
+    absorber_start(&M(a), M(x), M(v), M(R_load), M(v_bus));
+    M(started) = 1;
+    return OK;
+}
+
+/* SpEhsa.physics_step: the h_warn warning once, then the absorber's messages */
+Status doModelStep(ModelInstance *comp, double t, double h, char *msg, size_t msg_size)
+{
+    const double h_warn = M(a).p.h_warn;
+    size_t used = 0;
+    int n;
+    (void)t;
+    msg[0] = '\0';
+    if (!M(started)) {
+        snprintf(msg, msg_size, "the physics was not started");
+        return Error;
+    }
+    if (h > h_warn && !M(warned_h_warn)) {
+        M(warned_h_warn) = 1;
+        used = (size_t)snprintf(msg, msg_size, "communication step %g s exceeds h_warn = %g s: coupling through"
+                                " the belt (k_c) is validated up to h_warn", h, h_warn);
+        if (used + 1 >= msg_size)
+            used = msg_size - 2;
+        msg[used++] = '\n';
+        msg[used] = '\0';
+    }
+    n = absorber_step(&M(a), M(x), M(v), M(R_load), M(v_bus), h, msg + used, msg_size - used);
+    if (n < 0) {
+        memmove(msg, msg + used, strlen(msg + used) + 1);
+        return Error;
+    }
+    if (n == 0 && used)
+        msg[used - 1] = '\0';
+    return msg[0] ? Warning : OK;
+}
