@@ -15,11 +15,13 @@ it checks:
   OK or Warning, every output (and calculated parameter) can be read with status OK and
   is finite;
 - **passivity** (SpEhsa, ``efficiency_model`` 1): ``E_elec + E_stored <= E_mech`` within
-  the round-off margin ``ENERGY_RTOL * (|E_mech| + |E_elec| + |E_stored| + |E_loss| +
-  E_level) + ENERGY_ATOL``, E_level the energy in the stores (``_energy_level``). ``E_stored`` is the change of the stored energy since the start, so this
-  says the electrical energy delivered never exceeds the work put in plus the energy
-  stored at the start. (``efficiency_model`` 0 is the paper's eq. (4)-(6), documented to
+  the round-off margin ``ENERGY_RTOL * (sum of |E_*| outputs + E_level) + ENERGY_ATOL``,
+  E_level the energy in the stores (``_energy_level``). ``E_stored`` is the change of the
+  stored energy since the start, so this says the electrical energy delivered never
+  exceeds the work put in plus the energy stored at the start. (``efficiency_model`` 0 is the paper's eq. (4)-(6), documented to
   create energy when the rotor back-drives the belt; it is not checked.)
+- **dissipation**: books only a loss or a load fills (``DISSIPATIVE``) never go below
+  zero, within the same margin;
 - **energy balance** (BatteryCircuit): ``E_in = E_batt + E_dump + E_aux + E_stored +
   E_loss`` within the same margin (the implicit midpoint rule closes it to round-off);
 - **a refused call changes nothing**: a doStep or a state restore that returns Discard
@@ -39,9 +41,11 @@ it checks:
 
 The parent side (``Pool``) keeps one child alive across cases for speed, starts a fresh
 one after a crash, and turns a crash (the child dies) or a hang (no answer within the
-timeout, in CPU seconds of the child) into a failure carrying the case. A child that saw fmi2Fatal is ended after the
-case (pythonfmu 0.7.0 may have released objects twice) and a crash on its way out counts
-for that case. The child runs with glibc's malloc checking
+timeout, in CPU seconds of the child) into a failure carrying the case. After fmi2Fatal,
+pythonfmu 0.7.0's freeInstance released objects twice: so a child that saw
+``MAX_SUSPECTS`` cases return Fatal is ended (``flush``, also at the end of each test),
+a crash or hang on its way out is a failure, and it is blamed on the case among them
+that does it alone in a fresh child. The child runs with glibc's malloc checking
 (``libc_malloc_debug``, ``glibc.malloc.check=3``) when available, so heap corruption
 aborts at the call that does it instead of some cases later.
 """
@@ -57,8 +61,11 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-FMUS = ROOT / "fmus"
-FMU_NAMES = ("SpEhsa", "BatteryCircuit", "RoadProfile", "Motorcycle4Dof")
+#: the FMUs fuzzed: fmus/, or another build of them (SPEHSA_FUZZ_FMUS, e.g. fmus/native/fmi2,
+#: which may hold only some of the four)
+FMUS = Path(os.environ.get("SPEHSA_FUZZ_FMUS", ROOT / "fmus")).resolve()
+FMU_NAMES = tuple(n for n in ("SpEhsa", "BatteryCircuit", "RoadProfile", "Motorcycle4Dof")
+                  if "SPEHSA_FUZZ_FMUS" not in os.environ or (FMUS / f"{n}.fmu").exists())
 
 #: relative round-off margin of the energy checks: each substep adds a round-off of about
 #: eps = 2.2e-16 of the energy held in the stores and of the books themselves, so 1e-9 of
@@ -320,25 +327,34 @@ def _energy_level(name, params, start, out):
     return 0.0
 
 
+#: books that only a dissipation (or a load) fills: never below zero, whatever the input.
+#: SpEhsa's gear loss only with efficiency_model 1 (model 0 is the paper's, see above);
+#: E_elec: resistors and a bridge onto a bus take energy, they never give it back
+DISSIPATIVE = {"SpEhsa": ("E_elec", "E_fric", "E_copper"), "BatteryCircuit": ("E_in", "E_dump", "E_aux", "E_loss")}
+DISSIPATIVE_MODEL_1 = ("E_gear", "E_loss")
+
+
 def check_energy(name, params, start, out):
-    """The energy property of this FMU on one set of outputs: None or a reason."""
+    """The energy properties of this FMU on one set of outputs: a list of reasons."""
     level = _energy_level(name, params, start, out)
-    if name == "SpEhsa":
-        if int(params.get("efficiency_model", 1)) != 1:
-            return None
+    reasons = []
+    books = [abs(x) for k, x in out.items() if k.startswith("E_") and isinstance(x, float)]
+    margin = ENERGY_RTOL * (sum(books) + level) + ENERGY_ATOL
+    model_1 = name == "SpEhsa" and int(params.get("efficiency_model", 1)) == 1
+    for k in DISSIPATIVE.get(name, ()) + (DISSIPATIVE_MODEL_1 if model_1 else ()):
+        if out[k] < -margin:
+            reasons.append(f"dissipation: {k} = {out[k]!r} J < 0 (margin {margin:.3g} J)")
+    if model_1:
         em, ee, es, el = out["E_mech"], out["E_elec"], out["E_stored"], out["E_loss"]
-        margin = ENERGY_RTOL * (abs(em) + abs(ee) + abs(es) + abs(el) + level) + ENERGY_ATOL
         if ee + es > em + margin:
-            return (f"passivity: E_elec + E_stored = {ee + es!r} J > E_mech = {em!r} J"
-                    f" (E_elec {ee!r}, E_stored {es!r}, E_loss {el!r}; margin {margin:.3g} J)")
+            reasons.append(f"passivity: E_elec + E_stored = {ee + es!r} J > E_mech = {em!r} J"
+                           f" (E_elec {ee!r}, E_stored {es!r}, E_loss {el!r}; margin {margin:.3g} J)")
     elif name == "BatteryCircuit":
-        books = [out[k] for k in ("E_batt", "E_dump", "E_aux", "E_stored", "E_loss")]
-        total = sum(books)
-        margin = ENERGY_RTOL * (abs(out["E_in"]) + sum(abs(b) for b in books) + level) + ENERGY_ATOL
+        total = sum(out[k] for k in ("E_batt", "E_dump", "E_aux", "E_stored", "E_loss"))
         if abs(out["E_in"] - total) > margin:
-            return (f"energy balance: E_in = {out['E_in']!r} J but E_batt + E_dump + E_aux + E_stored + E_loss"
-                    f" = {total!r} J (difference {out['E_in'] - total:.3g} J, margin {margin:.3g} J)")
-    return None
+            reasons.append(f"energy balance: E_in = {out['E_in']!r} J but E_batt + E_dump + E_aux + E_stored"
+                           f" + E_loss = {total!r} J (difference {out['E_in'] - total:.3g} J, margin {margin:.3g} J)")
+    return reasons
 
 
 def expand(ops):
@@ -396,8 +412,7 @@ def run_case(case):
         if bad:
             violations.append(f"{where(k, op)}: {what} returned OK with non-finite outputs: {', '.join(bad[:6])}")
             return out
-        reason = check_energy(name, params, start, out)
-        if reason:
+        for reason in check_energy(name, params, start, out):
             violations.append(f"{where(k, op)}: {what}: {reason}")
         return out
 
@@ -593,7 +608,9 @@ def run_case(case):
 
 def run_repeated(case):
     """``run_case`` ``case["repeat"]`` times in this process (1 by default), one instance
-    after the other; the violations of all runs (they share one interpreter)."""
+    after the other; the violations of all runs (they share one interpreter). After a run
+    that saw fmi2Fatal, a fresh instance with default parameters must still initialise and
+    step with OK in this process (the canary of a damaged interpreter or heap)."""
     result = None
     for n in range(int(case.get("repeat", 1))):
         r = run_case(case)
@@ -603,6 +620,13 @@ def run_repeated(case):
             result["violations"] += [f"run {n + 1}: {v}" for v in r["violations"]]
             result["fatal"] = result["fatal"] or r["fatal"]
             result["log"] = r["log"]
+        if r["fatal"]:
+            canary = run_case({"fmu": case["fmu"], "ops": [{"op": "step", "h": 1e-3}]})
+            bad = [f"{op} {s}" for _, op, s in canary["trace"] if s not in ("OK", "Warning", "returned")]
+            if bad or canary["violations"]:
+                result["violations"].append(
+                    f"after fmi2Fatal and freeInstance, a fresh default instance in the same process failed: "
+                    + "; ".join(bad + canary["violations"]) + " | " + " | ".join(canary["log"]))
     return result
 
 
@@ -627,7 +651,8 @@ def _child_env():
     if debug.exists() and sys.platform.startswith("linux"):
         env["LD_PRELOAD"] = (str(debug) + " " + env.get("LD_PRELOAD", "")).strip()
         env["GLIBC_TUNABLES"] = "glibc.malloc.check=3"
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    # the FMU runs what it carries: nothing of the project's sources on the path
+    env.pop("PYTHONPATH", None)
     return env
 
 
@@ -645,6 +670,10 @@ def _cpu_seconds(pid):
         return None
 
 
+#: a child that saw this many cases return fmi2Fatal is ended (and its exit judged)
+MAX_SUSPECTS = 8
+
+
 class CaseFailed(AssertionError):
     """The child crashed, hung, or reported violations; the message carries the case."""
 
@@ -657,11 +686,12 @@ class Pool:
         self.timeout = timeout
         self.proc = None
         self.cases_run = 0
+        self.suspects = []  # cases since the child's start that returned Fatal (JSON)
 
     def _start(self):
         self.proc = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--serve"],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                     cwd=str(ROOT), env=_child_env(), text=True, bufsize=1)
+                                     cwd=tempfile.gettempdir(), env=_child_env(), text=True, bufsize=1)
 
     def _discard(self):
         if self.proc is not None:
@@ -708,20 +738,54 @@ class Pool:
             raise CaseFailed(f"crash: the host process died ({sig}); stderr: {' | '.join(tail)}\n  case: {line}")
         result = json.loads(answer)
         if result.get("fatal") or "error" in result:
-            # after fmi2Fatal pythonfmu 0.7.0 may have corrupted the heap: this child ends
-            # here, and a crash on the way out belongs to this case
-            self.proc.stdin.close()
-            try:
-                code = self.proc.wait(timeout=WALL_FACTOR * self.timeout)
-            except subprocess.TimeoutExpired:
-                self._discard()
-                raise CaseFailed(f"hang at exit after the case\n  case: {line}") from None
-            tail = self._discard()
-            if code != 0:
-                sig = f"signal {-code}" if code < 0 else f"exit status {code}"
-                raise CaseFailed(f"crash at exit after the case ({sig}); stderr: {' | '.join(tail)}"
-                                 f"\n  case: {line}")
+            # after fmi2Fatal pythonfmu 0.7.0 may have corrupted the heap: the child is ended
+            # after a few such cases, and a crash on its way out is blamed on them
+            self.suspects.append(line)
+            if "error" in result or len(self.suspects) >= MAX_SUSPECTS:
+                self.flush()
         return result
+
+    def _exit_code(self):
+        """End the current child; its exit status (None: it hung on the way out)."""
+        if self.proc is None:
+            return 0
+        try:
+            self.proc.stdin.close()
+        except (BrokenPipeError, OSError):
+            pass
+        try:
+            code = self.proc.wait(timeout=WALL_FACTOR * self.timeout)
+        except subprocess.TimeoutExpired:
+            code = None
+        self._discard()
+        return code
+
+    def flush(self):
+        """End the child if any case since its start returned Fatal, and raise CaseFailed
+        (with the case that does it alone, when one does) if it crashes or hangs on exit."""
+        suspects, self.suspects = self.suspects, []
+        if not suspects:
+            return
+        code = self._exit_code()
+        if code == 0:
+            return
+        what = "hang" if code is None else (f"signal {-code}" if code < 0 else f"exit status {code}")
+        alone = [c for c in suspects if self._fails_alone(c)] if len(suspects) > 1 else suspects
+        if alone:
+            raise CaseFailed(f"crash at exit after the case ({what})\n  case: {alone[0]}")
+        raise CaseFailed(f"crash at exit ({what}) after these cases in one process, none alone:\n"
+                         + "\n".join(f"  case: {c}" for c in suspects))
+
+    def _fails_alone(self, line):
+        """Whether the case (JSON) crashes a fresh child, or the child on its way out."""
+        self._discard()
+        try:
+            self.run(json.loads(line))
+        except CaseFailed:
+            self.suspects = []
+            return True
+        self.suspects = []
+        return self._exit_code() != 0
 
     def check(self, case):
         """Run ``case`` and raise CaseFailed unless every property held."""
@@ -734,6 +798,7 @@ class Pool:
         return result
 
     def close(self):
+        """End the child (without judging its exit: call ``flush`` first for that)."""
         if self.proc is not None:
             try:
                 self.proc.stdin.close()

@@ -188,6 +188,7 @@ def test_fuzz(pool, name):
         pool.check(case)
 
     check()
+    pool.flush()
 
 
 # ------------------------------------------------------------------ reproducers
@@ -252,3 +253,4 @@ REPRODUCERS = {
 def test_reproducer(pool, case):
     """Each reproducer keeps the host alive and every property of fuzz_runner holds."""
     pool.check({"params": {}, **case})
+    pool.flush()
