@@ -37,10 +37,10 @@ from pathlib import Path
 import numpy as np
 
 from harness.errors import UserError
+from harness.motion import OFFSET, STROKE
 
 FORMAT = 1
 COLUMNS = ("time_s", "displacement_m", "force_N", "voltage_V", "load_ohm")
-STROKE = 0.040
 MIN_ROWS = 10
 MAX_SAMPLE_STEP = 0.1     # s: the slowest test (0.03 Hz triangle) is ~100 samples a period at 10 Hz
 TESTS = ("sine", "triangle")
@@ -148,7 +148,7 @@ def read_record(path):
         if not (0.0 <= x <= STROKE):
             raise UserError(f"{_where(path, lineno, 'displacement_m')}: {x!r} m is outside the stroke "
                             f"[0, {STROKE}] m (stroke position, 0 = full extension; add the mid-stroke "
-                            f"offset 0.020 m to a displacement measured about the middle)")
+                            f"offset {OFFSET:.3f} m to a displacement measured about the middle)")
         if not R > 0.0:
             raise UserError(f"{_where(path, lineno, 'load_ohm')}: {R!r} ohm must be > 0 "
                             f"(a short circuit is a small resistance, e.g. 1e-6)")

@@ -14,7 +14,7 @@ On which data
     plotted instantaneous power traces (READING "peak": "reaching up to 2.5 W").
 
 How
-    On the bench model (``bench.bench_params``: prototype set, T_cu = 0.0327 N.m, no
+    On the bench model (``rig.prototype_params``: prototype set, paper's T_cu, no
     backlash, i.e. the paper's validated model), least squares on the logarithms of the
     two powers, sum_i ln(P_i(K) / P_i*)^2 -> min, solved by a fixed-point on the FMU
     (P_elec is proportional to K^2 when the stroke is imposed, so
@@ -40,6 +40,7 @@ import math
 import numpy as np
 
 from fmu_src.sp_ehsa.params import PROTOTYPE
+from harness import rig
 
 R_LOAD = 10.0        # ohm, assumed (the paper's Fig. 10-11 load); Fig. 13 gives none
 READING = "peak"     # both Fig. 13 numbers read as peaks of the power traces
@@ -63,17 +64,11 @@ def start_generator():
     return {k: PROTOTYPE[k] for k in ("K_gen", "K_i", "R_i", "L_i", "J_gen")}
 
 
-def _bench():
-    from harness import bench
-    return bench
-
-
 def powers(generator, R_load=R_LOAD, T_cu=None, backlash=0.0, cycles=CYCLES, targets=TARGETS, **overrides):
     """The Fig. 13 tests on the FMU: a list of ``BenchRun.metrics()`` dicts."""
-    b = _bench()
-    T_cu = b.T_CU_PAPER if T_cu is None else T_cu
-    p = b.bench_params(T_cu=T_cu, backlash=backlash, generator=generator, **overrides)
-    return [b.run_test("sine", A, f, R_load, p, cycles=cycles, h=H).metrics() for _, A, f, _ in targets]
+    T_cu = rig.T_CU_PAPER if T_cu is None else T_cu
+    p = rig.prototype_params(generator, T_cu=T_cu, backlash=backlash, **overrides)
+    return [rig.run_test("sine", A, f, R_load, p, cycles=cycles, h=H).metrics() for _, A, f, _ in targets]
 
 
 def _with_K(gen, K):
@@ -185,7 +180,6 @@ def identifiability(generator, R_load=R_LOAD, reading=READING, rel=0.02):
 def hypotheses(cal):
     """What might reconcile the paper's ratio 6.25 with the model's, each on the FMU.
     Returns a list of (variant, ratio b/a of peak powers, ratio of mean powers, comment)."""
-    b = _bench()
     gen = cal.generator
 
     def both(ms):
@@ -193,12 +187,12 @@ def hypotheses(cal):
 
     out = []
     ms0 = cal.metrics
-    out.append(("calibrated model (T_cu 0.0327 N.m, no backlash)", *both(ms0),
+    out.append((f"calibrated model (T_cu {rig.T_CU_PAPER:g} N.m, no backlash)", *both(ms0),
                 f"(a) {ms0[0]['P_elec_peak']:.3g} W peak, {ms0[0]['P_elec_mean']:.3g} W mean; "
                 f"(b) {ms0[1]['P_elec_peak']:.3g} W peak, {ms0[1]['P_elec_mean']:.3g} W mean"))
     out.append(("friction off (T_cu 0)", *both(powers(gen, cal.R_load, T_cu=0.0)),
                 "friction changes the force, not the imposed generator speed"))
-    for bl in (b.BACKLASH, 2.0e-3):
+    for bl in (rig.BACKLASH, 2.0e-3):
         out.append((f"backlash {bl * 1e3:g} mm", *both(powers(gen, cal.R_load, backlash=bl)),
                     "lost motion costs the small stroke more: the mean ratio rises"))
     out.append(("inductance L_i = 1 H (table limit; datasheet 0.12 mH)",

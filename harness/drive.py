@@ -1,38 +1,31 @@
 """Drive one SpEhsa instance with a prescribed stroke motion (a bench, or Fig. 5).
 
-The stroke is given as a function x(t); each step sends x(t_k) and the chord slope
-(x(t_k+1) - x(t_k))/h as v, so the FMU's first-order hold reproduces x(t) at every
-communication point. Returns numpy arrays of the requested outputs.
+The stroke is given as a function x(t) (``harness.motion``), fed by ``motion.chord_hold``:
+each step sends x(t_k) and the chord slope (x(t_k+1) - x(t_k))/h as v, so the FMU's
+first-order hold reproduces x(t) at every communication point. Returns numpy arrays of
+the requested outputs.
 """
 
 import numpy as np
 
+from harness import fmus
 from harness.fmi_host import Slave
-from harness.build import FMUS
-
-SPEHSA = FMUS / "SpEhsa.fmu"
+from harness.motion import chord_hold
 
 
-def sine(amplitude, frequency, offset):
-    """x(t) = offset + amplitude sin(2 pi f t) [m]."""
-    w = 2.0 * np.pi * frequency
-    return lambda t: offset + amplitude * np.sin(w * t)
-
-
-def drive(motion, t_end, h, params=None, outputs=("F",), inputs=None, fmu=SPEHSA, name="bench"):
+def drive(motion, t_end, h, params=None, outputs=("F",), inputs=None, fmu=None, name="bench"):
     """Run SpEhsa over [0, t_end] with step h under the stroke ``motion``.
 
     ``inputs`` maps extra input names (R_load, v_bus) to constants. Returns a dict of
     arrays: "t" (communication points after each step), "x", "v" (the step's
-    chord velocity), and each output read after each step.
+    chord velocity), and each output read after each step. ``fmu`` defaults to
+    ``fmus.path("SpEhsa")``.
     """
-    n = int(round(t_end / h))
-    t = np.arange(n + 1) * h
-    x = motion(t)
-    v = np.diff(x) / h
+    t, x, v = chord_hold(motion, t_end, h)
+    n = len(v)
     start = {"x": float(x[0]), "v": float(v[0])}
     start.update(inputs or {})
-    s = Slave(fmu, name, params=params, start_values=start)
+    s = Slave(fmu or fmus.path(fmus.SPEHSA), name, params=params, start_values=start)
     try:
         inp = s.port(["x", "v"])
         out = s.port(outputs)

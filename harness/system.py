@@ -53,6 +53,7 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from harness.archive import zip_bytes
+from harness import fmus
 from harness.build import FMUS, ROOT
 from harness.cosim import System
 from harness.errors import UserError
@@ -97,7 +98,7 @@ _NS = {
 
 def _model_description(model):
     from fmpy import read_model_description
-    return read_model_description(str(FMUS / f"{model}.fmu"))
+    return read_model_description(str(fmus.path(model)))
 
 
 def _variables(model):
@@ -111,7 +112,7 @@ def default_parameters():
     ``x_shock`` after initialisation (the road is flat at t = 0 thanks to the ramp)."""
     bike_vars = _variables("Motorcycle4Dof")
     wheelbase = float(bike_vars["wheelbase"].start)
-    bike = Slave(FMUS / "Motorcycle4Dof.fmu", "bike_statics")
+    bike = Slave(fmus.path(fmus.MOTORCYCLE), "bike_statics")
     try:
         x0 = bike.get("x_shock")
     finally:
@@ -195,7 +196,7 @@ def ssp_bytes(params=None, step=STEP):
     """The .ssp archive (deterministic: sorted entries, fixed timestamps; the FMUs
     inside are deflated already, so zlib's default level)."""
     entries = [("SystemStructure.ssd", ssd_text(params=params, step=step).encode())]
-    entries += [(f"resources/{m}.fmu", (FMUS / f"{m}.fmu").read_bytes()) for _, m in COMPONENTS]
+    entries += [(f"resources/{m}.fmu", fmus.path(m).read_bytes()) for _, m in COMPONENTS]
     return zip_bytes(entries, level=None)
 
 

@@ -1,6 +1,6 @@
 """Bench pipeline (issue 5): records, identification, calibration, bench limits.
 
-Everything runs the SpEhsa FMU (fmus/SpEhsa.fmu) through harness.bench; the expected
+Everything runs the SpEhsa FMU (fmus/SpEhsa.fmu) through the bench rig (harness.rig, harness.bench); the expected
 values are the paper's equations written out (by hand, or eq. (5) in
 tests/reference_spehsa.py), not the model's own functions.
 """
@@ -11,13 +11,14 @@ import math
 import numpy as np
 import pytest
 
-from harness import bench, calibration
+from harness import bench, calibration, rig, synthetic
 from harness.bench_record import BenchRecord, read_record, write_record
 from harness.errors import UserError
+from harness.experiments import identification
 from harness.scenarios import fig9, fig10, fig11, fig12, fig13
 from reference_spehsa import eq5_damping
 
-DATA = fig10.DATA
+DATA = identification.DATA
 
 
 # ------------------------------------------------------------------- records
@@ -119,7 +120,7 @@ def test_scenario_turns_bad_record_into_user_error(tmp_path):
 
 def test_shipped_records_labelled_and_current():
     K = calibration.calibrated_generator()["K_gen"]
-    for name in bench.SYNTHETIC_RECORDS:
+    for name in synthetic.SYNTHETIC_RECORDS:
         path = DATA / name
         assert name.startswith("SYNTHETIC_")
         assert "SYNTHETIC DATA -- NOT MEASURED" in path.read_text()[:400]
@@ -131,31 +132,31 @@ def test_shipped_records_labelled_and_current():
 
 def test_regenerate_reproduces_shipped_record(tmp_path):
     name = "SYNTHETIC_fig11_triangle_10mm_4Hz_10ohm.csv"
-    (path,) = bench.make_synthetic_records(tmp_path, [name])
+    (path,) = synthetic.make_synthetic_records(tmp_path, [name])
     assert path.read_text() == (DATA / name).read_text()
 
 
 # ---------------------------------------------------------- identification
-@pytest.mark.parametrize("name", fig10.QUASI_STATIC)
+@pytest.mark.parametrize("name", identification.QUASI_STATIC)
 def test_T_cu_recovered_within_3_percent(name):
     rec = read_record(DATA / name)
     truth = rec.number("truth_T_cu")
     assert truth in (0.02, 0.0327, 0.05)
-    fit, _ = fig10.identify_coulomb(rec)
+    fit, _ = identification.identify_coulomb(rec)
     assert abs(fit.value / truth - 1.0) < 0.03, (name, fit.value)
     assert fit.success and fit.evals <= 6
 
 
 def test_T_cu_sqp_from_a_poor_start():
     rec = read_record(DATA / "SYNTHETIC_fig10_triangle_10mm_0.03Hz_10ohm_Tcu0.0500.csv")
-    fit, _ = fig10.identify_coulomb(rec, guess=False)      # SLSQP starts at 0.03
-    assert fit.init == fig10.T_REF
+    fit, _ = identification.identify_coulomb(rec, guess=False)      # SLSQP starts at 0.03
+    assert fit.init == identification.T_REF
     assert abs(fit.value / 0.05 - 1.0) < 0.03
 
 
 def test_viscous_term_found_negligible():
-    recs = [read_record(DATA / n) for n in fig10.DYNAMIC]
-    fit, prob = fig10.identify_viscous(recs, 0.0327)
+    recs = [read_record(DATA / n) for n in identification.DYNAMIC]
+    fit, prob = identification.identify_viscous(recs, 0.0327)
     # synthetic truth f_vi = 0; its torque at the 4 Hz speed must stay < 2 % of T_cu
     omega = 4 * 0.010 * 4.0 * 675.0
     assert fit.value * omega < 0.02 * 0.0327
@@ -191,7 +192,7 @@ def test_open_circuit_is_friction_and_inertia_only():
     assert m["P_elec_mean"] < 1e-6
     # and pointwise, away from the reversals: F = M a + F_c sign(v)
     t, v, F = r.w("t_mid"), r.w("v"), r.w("F_mean")
-    keep = np.abs(v) > bench.FIT_MIN_SPEED * r.motion.v_peak   # belt ringing after a reversal has decayed
+    keep = np.abs(v) > rig.FIT_MIN_SPEED * r.motion.v_peak   # belt ringing after a reversal has decayed
     pred = M * r.motion.acceleration(t) + F_fric * np.sign(v)
     assert np.max(np.abs(F - pred)[keep]) < 0.5
 

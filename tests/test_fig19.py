@@ -9,6 +9,7 @@ import pytest
 
 from fmu_src.battery import ocv
 from harness.pair import run_pair
+from harness.experiments import battery
 from harness.scenarios import fig19
 
 H, H_REF = 1e-3, 1e-4
@@ -29,18 +30,18 @@ def v_th_hand(v_bus):
 
 @pytest.fixture(scope="module")
 def states():
-    return fig19.run_states(H, periods=2)
+    return battery.run_states(H, periods=2)
 
 
 @pytest.fixture(scope="module")
 def cutoff_runs():
-    return {"1ms": fig19.run_cutoff(H, T_CUT), "ref": fig19.run_cutoff(H_REF, T_CUT, every=10)}
+    return {"1ms": battery.run_cutoff(H, T_CUT), "ref": battery.run_cutoff(H_REF, T_CUT, every=10)}
 
 
 def test_points_1_to_3_span_low_middle_high_voltage(states):
     rest = [a["v_bus_rest"] for _, a in states.values()]
     assert rest[0] < 12.6 < rest[1] < 13.3 < rest[2]
-    for label, soc0 in fig19.STATES:
+    for label, soc0 in battery.STATES:
         a = states[label][1]
         # between pulses the bus rests at the battery's open-circuit voltage plus polarisation
         assert ocv.U_oc(soc0) < a["v_bus_rest"] < ocv.U_oc(soc0) + 0.05, label
@@ -80,11 +81,11 @@ def test_mean_force_falls_as_the_battery_voltage_rises(states):
     # in the dead band the force is friction and inertia only: F sign(v) - M a sign(v)
     # averages to T_cu B = 27.25 N (measured 28.2 / 27.1 / 27.4 N); the peak is that plus
     # M |a| = 19 N plus the belt's ring-down after the pulse
-    w = 2 * np.pi * fig19.FREQUENCY
+    w = 2 * np.pi * battery.FREQUENCY
     for label, (r, a) in states.items():
         tm = r["t"] - 0.5 * H
-        v = fig19.AMPLITUDE * w * np.cos(w * tm)
-        acc = -fig19.AMPLITUDE * w * w * np.sin(w * tm)
+        v = battery.AMPLITUDE * w * np.cos(w * tm)
+        acc = -battery.AMPLITUDE * w * w * np.sin(w * tm)
         dead = (r["i_dc"] == 0.0) & (np.abs(v) > 0.05) & (np.abs(v) < 0.8 * v_th_hand(a["v_bus_rest"])) \
             & (r["t"] > 1.0)
         level = np.mean(((r["F_mean"] - M_HAND * acc) * np.sign(v))[dead])
@@ -93,17 +94,17 @@ def test_mean_force_falls_as_the_battery_voltage_rises(states):
 
 
 def test_end_stops_are_out_of_the_way():
-    p = fig19.spehsa_params()
-    r = run_pair(fig19.motion(), 1.2, H, p, {"soc0": 0.1}, s_outputs=("F_stop", "stop_hits"))
+    p = battery.spehsa_params()
+    r = run_pair(battery.motion(), 1.2, H, p, {"soc0": 0.1}, s_outputs=("F_stop", "stop_hits"))
     assert r["x"].min() > 0.0 and r["x"].max() < p["stroke"]
     assert r["stop_hits"].max() == 0 and np.abs(r["F_stop"]).max() == 0.0
 
 
 def test_cut_off_run_at_1_ms_matches_0_1_ms(cutoff_runs):
     a, ref = cutoff_runs["1ms"], cutoff_runs["ref"]
-    t_c = fig19.cutoff_time(a)
+    t_c = battery.cutoff_time(a)
     assert t_c is not None and 0.5 < t_c < T_CUT - 2.5, "the run goes through the cut-off"
-    diffs = fig19.step_differences(a, ref)
+    diffs = battery.step_differences(a, ref)
     assert set(diffs) >= {"mean |F|", "E_elec", "E_batt", "E_dump", "cut-off time"}
     # measured: E_batt 0.36 %, E_dump and E_elec 0.12 %, mean |F| 0.03 %, the cut-off time 0
     for k, d in diffs.items():
@@ -121,7 +122,7 @@ def test_energy_closes_across_both_fmus(cutoff_runs):
     with h (measured 8.7e-4 at 1 ms, 5e-5 at 0.1 ms)."""
     for key, tol in (("1ms", 1.5e-3), ("ref", 2e-4)):
         r = cutoff_runs[key]
-        e, terms, rel = fig19.closure(r)
+        e, terms, rel = battery.closure(r)
         assert abs(rel) < tol, (key, rel)
         assert abs(r["E_in"][-1] - e) < 0.005 * e
         assert r["E_batt"][-1] > 0.0 and r["E_dump"][-1] > 0.0 and r["E_loss"][-1] > 0.0
@@ -129,16 +130,16 @@ def test_energy_closes_across_both_fmus(cutoff_runs):
 
 def test_dump_path_holds_the_damping_through_the_cut_off(cutoff_runs):
     r = cutoff_runs["1ms"]
-    before, after, ratio = fig19.damping_around_cutoff(r)
+    before, after, ratio = battery.damping_around_cutoff(r)
     assert ratio == pytest.approx(1.0, abs=0.02)            # measured 0.987 (docs)
-    t_c = fig19.cutoff_time(r)
+    t_c = battery.cutoff_time(r)
     late = r["t"] > t_c + 0.5
     assert r["charge_open"][late].min() == 1.0
     assert np.abs(r["i_batt"][late]).max() < 1e-9        # the battery takes nothing
     assert r["i_dump"][late].max() > 0.5 * r["i_dc"][late].max()
     # without the dump path the capacitor charges to the emf peak and the damping collapses
-    nd = fig19.run_cutoff(H, T_CUT, {"dump_latch": 0, "V_dump": 60.0})
-    assert fig19.damping_around_cutoff(nd)[2] < 0.5
+    nd = battery.run_cutoff(H, T_CUT, {"dump_latch": 0, "V_dump": 60.0})
+    assert battery.damping_around_cutoff(nd)[2] < 0.5
     assert nd["v_bus"].max() > r["v_bus"].max() + 0.5
 
 
@@ -147,27 +148,27 @@ def test_capacitor_only_bus_is_stable_at_1_ms_and_the_condition_is_what_matters(
     the explicit exchange. With C_bus = 0.1 F (h/(R_i C) = 0.09) 1 ms matches 0.1 ms;
     with 5 mF (h/(R_i C) = 1.9, the condition violated) it does not."""
     nodump = {"dump_latch": 0, "V_dump": 60.0}
-    a = fig19.run_cutoff(H, T_CUT, nodump)
-    ref = fig19.run_cutoff(H_REF, T_CUT, nodump, every=10)
+    a = battery.run_cutoff(H, T_CUT, nodump)
+    ref = battery.run_cutoff(H_REF, T_CUT, nodump, every=10)
     for k in ("mean |F|", "E_elec", "E_batt", "peak v_bus"):
-        assert fig19.step_differences(a, ref)[k] < 0.02, k
+        assert battery.step_differences(a, ref)[k] < 0.02, k
     small = dict(nodump, C_bus=0.005)
-    a = fig19.run_cutoff(H, T_CUT, small)
-    ref = fig19.run_cutoff(H_REF, T_CUT, small, every=10)
-    d = fig19.step_differences(a, ref)
+    a = battery.run_cutoff(H, T_CUT, small)
+    ref = battery.run_cutoff(H_REF, T_CUT, small, every=10)
+    d = battery.step_differences(a, ref)
     assert max(d["peak v_bus"], d["E_elec"], d["mean |F|"]) > 0.05, d
     assert any("R_src*C_bus" in m for _s, m in a["messages"]), "the FMU warns about the step"
 
 
 def test_gauss_seidel_agrees_and_aux_load_books_close():
-    p = fig19.spehsa_params()
+    p = battery.spehsa_params()
     bp = {"soc0": 0.5, "P_aux_nom": 20.0}
-    outs = fig19.S_OUT
-    j = run_pair(fig19.motion(), 2.0, H, p, bp, s_outputs=outs, b_outputs=fig19.B_OUT)
-    g = run_pair(fig19.motion(), 2.0, H, p, bp, s_outputs=outs, b_outputs=fig19.B_OUT, order="gauss-seidel")
+    outs = battery.S_OUT
+    j = run_pair(battery.motion(), 2.0, H, p, bp, s_outputs=outs, b_outputs=battery.B_OUT)
+    g = run_pair(battery.motion(), 2.0, H, p, bp, s_outputs=outs, b_outputs=battery.B_OUT, order="gauss-seidel")
     assert np.abs(j["F_mean"]).mean() == pytest.approx(np.abs(g["F_mean"]).mean(), rel=0.01)
     for r in (j, g):
-        e, terms, rel = fig19.closure(r)
+        e, terms, rel = battery.closure(r)
         assert abs(rel) < 0.005
         v = r["v_batt"].mean()
         assert r["E_aux"][-1] == pytest.approx(20.0 * (v / 12.8) ** 2 * 2.0, rel=0.01)

@@ -220,9 +220,10 @@ def test_energy_audit_holds_up_to_the_largest_accepted_load(spehsa_fmu, R_load):
     E_mech = E_elec + E_loss + E_stored within 0.1 % of E_mech over 3 s of a 10 mm, 1 Hz
     sine. (Far above 1e9 the electrical pole is so fast that the audit drifts, which is
     why larger values are refused.)"""
-    from harness.drive import drive, sine
+    from harness.drive import drive
+    from harness.motion import Sine
     names = ("E_mech", "E_elec", "E_loss", "E_stored")
-    r = drive(sine(0.01, 1.0, 0.02), 3.0, 1e-3, params={"load_mode": 1}, outputs=names,
+    r = drive(Sine(0.01, 1.0, 0.02), 3.0, 1e-3, params={"load_mode": 1}, outputs=names,
               inputs={"R_load": R_load}, fmu=spehsa_fmu, name="audit")
     e_mech = r["E_mech"][-1]
     # a floor even on open terminals: the Coulomb friction on the generator shaft alone

@@ -128,7 +128,8 @@ def test_prescribed_inputs_match_the_bench_driver_and_every_decimates():
     step (same chord velocities, same FMU calls): identical forces; every=4 keeps
     every fourth step of the same run."""
     from harness import drive
-    motion = drive.sine(0.01, 2.0, 0.02)
+    from harness.motion import Sine
+    motion = Sine(0.01, 2.0, 0.02)
     h, t_end = 1e-3, 0.4
     ref = drive.drive(motion, t_end, h, params={"R_load": 6.0}, outputs=("F", "E_elec"))
     t = np.arange(int(round(t_end / h)) + 1) * h

@@ -12,7 +12,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from harness.bench import make_synthetic_records  # noqa: E402
+from harness.synthetic import make_synthetic_records  # noqa: E402
 
 if __name__ == "__main__":
     for p in make_synthetic_records(Path(__file__).resolve().parent, sys.argv[1:] or None):

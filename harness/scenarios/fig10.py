@@ -5,45 +5,28 @@ optimization algorithm is applied to reduce the error of the simulated force wit
 respect to the experimental one", T_cu = 0.0327 N.m; then the viscous coefficient is
 estimated on dynamic triangles (0.5, 2, 4 Hz), found without influence and dropped.
 
-The procedure here, for any record in the format of ``harness.bench_record``:
-
-1. The model (bench model without backlash, as the paper's) is driven by the record's
-   displacement, low-passed at 20 x the test frequency, stepping at the record's
-   samples (the FMU's per-regime update is exact at any step, so a 50 Hz quasi-static
-   record is a few thousand steps).
-2. At quasi-static speed the force is affine in T_cu: two FMU runs (T_cu = 0 and a
-   reference) give F = F0 + T_cu g, and linear least squares gives the initial guess.
-3. SLSQP (scipy.optimize.minimize) on T_cu >= 0 minimises the mean squared force error
-   over the samples away from the reversals (``bench.steady_mask``: there the force is
-   the backlash's lost motion and impact, which the paper's model does not contain).
-   The unmasked fit is reported too.
-4. With T_cu fixed, SLSQP on f_vi >= 0 over the dynamic records (Fig. 11's).
-
+Here: the procedure of ``harness.experiments.identification`` (SQP on T_cu over the
+samples away from the reversals, then on f_vi over the dynamic records) on any record
+in the format of ``harness.bench_record``; this module runs it, tabulates and plots.
 The shipped records are SYNTHETIC (data/bench/, made by the model with known T_cu,
 backlash and noise): recovering their T_cu tests the procedure, not the model.
 """
 
-import time
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import minimize
 
-from harness import bench, options, plots
-from harness.bench_record import read_record
-from harness.errors import UserError
+from harness import options, plots
+from harness.experiments.identification import (DATA, DYNAMIC, PRIMARY, QUASI_STATIC, identify_coulomb,  # noqa: F401
+                                                identify_viscous, records, truth)
 from harness.report import Section
+from harness.rig import T_CU_PAPER
+from harness.signals import nrmsd
 from harness.tables import write_csv
 
 NAME = "fig10"
 TITLE = "Fig. 10: Coulomb friction by SQP on a quasi-static triangular record (10 mm, 0.03 Hz, 10 ohm)"
 
-DATA = Path(__file__).resolve().parents[2] / "data" / "bench"
-PRIMARY = "SYNTHETIC_fig10_triangle_10mm_0.03Hz_10ohm_Tcu0.0327.csv"
-QUASI_STATIC = [n for n in bench.SYNTHETIC_RECORDS if n.startswith("SYNTHETIC_fig10")]
-DYNAMIC = [n for n in bench.SYNTHETIC_RECORDS if n.startswith("SYNTHETIC_fig11")]
-T_REF = 0.03          # N.m, the second run of the affine initial guess
-F_VI_REF = 1.0e-4     # N.m.s/rad, likewise for the viscous term
 TOL_PCT = 3.0         # recovery tolerance on the synthetic records (issue 5)
 
 
@@ -59,112 +42,6 @@ def add_arguments(parser):
                         help="low-pass of the displacement driving the model [Hz] (default 20 x test frequency)")
     parser.add_argument("--no-mask", action="store_true",
                         help="fit on every sample, reversals included")
-
-
-def fit_base():
-    """The model the friction is fitted in: the bench model without backlash."""
-    return bench.bench_params(T_cu=0.0, backlash=0.0, f_vi=0.0)
-
-
-class Fit:
-    """An SQP fit of one parameter: value, FMU evaluations, objective, timing."""
-
-    def __init__(self, name, value, init, evals, J, success, message, seconds):
-        self.name, self.value, self.init, self.evals = name, value, init, evals
-        self.J, self.success, self.message, self.seconds = J, success, message, seconds
-
-
-class _Problem:
-    """Force error of the FMU against one or more records as a function of one
-    parameter; every distinct value is one FMU run per record (memoised)."""
-
-    def __init__(self, recs, base, pname, cutoff, use_mask):
-        self.recs = recs
-        self.base = base
-        self.pname = pname
-        self.inputs = [bench.model_input(r, cutoff)[0] for r in recs]
-        self.masks = [bench.steady_mask(r.t, xi) if use_mask else np.ones(len(r), bool)
-                      for r, xi in zip(recs, self.inputs)]
-        self.scale = [float(np.var(r.F[m])) for r, m in zip(recs, self.masks)]
-        for r, sc in zip(recs, self.scale):
-            if not sc > 0.0:
-                raise UserError(f"{r.name}: the force is constant over the fitted samples; "
-                                "there is no friction to identify")
-        self.cache = {}
-        self.evals = 0
-
-    def sims(self, value):
-        key = float(value)
-        if key not in self.cache:
-            p = dict(self.base)
-            p[self.pname] = key
-            self.cache[key] = [bench.simulate_record(r, p, x_in=xi, outputs=("F_end", "u_gen"))
-                               for r, xi in zip(self.recs, self.inputs)]
-            self.evals += len(self.recs)
-        return self.cache[key]
-
-    def J(self, value):
-        """Mean over records of the masked mean squared force error / variance."""
-        sims = self.sims(value)
-        return float(np.mean([np.mean((s["F_end"][m] - r.F[m]) ** 2) / v
-                              for s, r, m, v in zip(sims, self.recs, self.masks, self.scale)]))
-
-    def affine_guess(self, ref):
-        """LS solution of F = F0 + value * g, g from the runs at 0 and ref (kept as the
-        sensitivity for the gradient)."""
-        num = den = 0.0
-        self.g = []
-        for s0, s1, r, m, v in zip(self.sims(0.0), self.sims(ref), self.recs, self.masks, self.scale):
-            g = (s1["F_end"][m] - s0["F_end"][m]) / ref
-            self.g.append(g)
-            e = r.F[m] - s0["F_end"][m]
-            num += float(g @ e) / (v * m.sum())
-            den += float(g @ g) / (v * m.sum())
-        return max(num / den, 0.0) if den > 0 else ref
-
-    def dJ(self, value):
-        """dJ/dvalue with the sensitivity g of the affine runs: exact where the force is
-        affine in the parameter (quasi-static sliding), so no finite differences."""
-        sims = self.sims(value)
-        return float(np.mean([2.0 * float(g @ (s["F_end"][m] - r.F[m])) / (v * m.sum())
-                              for g, s, r, m, v in zip(self.g, sims, self.recs, self.masks, self.scale)]))
-
-
-def _sqp(prob, ref, upper, guess=True):
-    t0 = time.perf_counter()
-    init = prob.affine_guess(ref)
-    if not guess:
-        init = ref                   # start SLSQP from the reference value instead
-    s0 = init / ref if init > 0 else 1.0
-    res = minimize(lambda s: prob.J(s[0] * ref), [s0], jac=lambda s: np.array([prob.dJ(s[0] * ref) * ref]),
-                   method="SLSQP", bounds=[(0.0, upper / ref)], options={"ftol": 1e-10, "maxiter": 30})
-    value = float(res.x[0] * ref)
-    return Fit(prob.pname, value, init, prob.evals, prob.J(value), bool(res.success), str(res.message),
-               time.perf_counter() - t0)
-
-
-def identify_coulomb(rec, cutoff=None, mask=True, base=None, guess=True):
-    """SQP fit of T_cu to a quasi-static record. Returns (Fit, problem). ``guess``
-    False starts SLSQP at T_REF rather than at the affine least-squares value."""
-    prob = _Problem([rec], fit_base() if base is None else base, "T_cu", cutoff, mask)
-    return _sqp(prob, T_REF, 1.0, guess), prob
-
-
-def identify_viscous(recs, T_cu, cutoff=None, mask=True, base=None):
-    """SQP fit of f_vi to dynamic records with T_cu fixed. Returns (Fit, problem)."""
-    b = dict(fit_base() if base is None else base, T_cu=T_cu)
-    prob = _Problem(recs, b, "f_vi", cutoff, mask)
-    return _sqp(prob, F_VI_REF, 1.0e-2), prob
-
-
-def truth(rec, key="T_cu"):
-    """The known value of a synthetic record (its truth_* metadata), else None."""
-    return rec.number(f"truth_{key}") if rec.synthetic else None
-
-
-def _records(paths, default):
-    paths = paths or [DATA / n for n in default]
-    return [read_record(p) for p in paths]
 
 
 def _shade(axis, t, excluded):
@@ -197,7 +74,7 @@ def _plot(rec, prob, fit, path):
 
 
 def run(args, out):
-    recs = _records(args.record, QUASI_STATIC)
+    recs = records(args.record, QUASI_STATIC)
     mask = not args.no_mask
     sec = Section(NAME, TITLE, "python -m harness fig10" + ("" if args.record is None else " --record ..."),
                   "fit model: prototype set, generator calibrated to Fig. 13 (harness.calibration), "
@@ -209,8 +86,8 @@ def run(args, out):
         fit, prob = identify_coulomb(rec, args.cutoff, mask)
         fit_nm, _ = identify_coulomb(rec, args.cutoff, not mask)
         t_true = truth(rec)
-        n0 = bench.nrmsd(prob.sims(0.0)[0]["F_end"], rec.F)
-        n1 = bench.nrmsd(prob.sims(fit.value)[0]["F_end"], rec.F)
+        n0 = nrmsd(prob.sims(0.0)[0]["F_end"], rec.F)
+        n1 = nrmsd(prob.sims(fit.value)[0]["F_end"], rec.F)
         fits.append((rec, fit, fit_nm, prob, t_true, n0, n1))
         if primary is None or rec.name == PRIMARY:
             primary = fits[-1]
@@ -222,9 +99,9 @@ def run(args, out):
         note += ("SYNTHETIC record, truth " + f"{t_true:g} N.m, error {err:+.2f} %" if t_true is not None
                  else "measured record")
         if is_paper:
-            sec.add("T_cu identified", 0.0327, fit.value, "N.m", tol=TOL_PCT if t_true == 0.0327 else None,
+            sec.add("T_cu identified", T_CU_PAPER, fit.value, "N.m", tol=TOL_PCT if t_true == T_CU_PAPER else None,
                     note=note + ("; tolerance = recovery of the synthetic truth, which is the paper's value"
-                                 if t_true == 0.0327 else ""))
+                                 if t_true == T_CU_PAPER else ""))
         else:
             sec.add(f"T_cu identified (truth {t_true:g})" if t_true is not None else f"T_cu identified, {rec.name}",
                     None, fit.value, "N.m", note=note)
@@ -246,10 +123,10 @@ def run(args, out):
               ([f"{q:.7g}" for q in row] for row in zip(rec.t, rec.x, rec.F, s0, s1, prob.masks[0].astype(int))))
 
     if not args.no_viscous:
-        drecs = _records(args.dynamic_record, DYNAMIC)
+        drecs = records(args.dynamic_record, DYNAMIC)
         vfit, vprob = identify_viscous(drecs, fit.value, args.cutoff, mask)
-        n_with = [bench.nrmsd(s["F_end"], r.F) for s, r in zip(vprob.sims(vfit.value), drecs)]
-        n_without = [bench.nrmsd(s["F_end"], r.F) for s, r in zip(vprob.sims(0.0), drecs)]
+        n_with = [nrmsd(s["F_end"], r.F) for s, r in zip(vprob.sims(vfit.value), drecs)]
+        n_without = [nrmsd(s["F_end"], r.F) for s, r in zip(vprob.sims(0.0), drecs)]
         sec.add("f_vi identified (dynamic records)", None, vfit.value, "N.m.s/rad",
                 note=f"paper: no representative influence, dropped; {vfit.evals} FMU runs, "
                      f"{vfit.seconds:.1f} s; truth {truth(drecs[0], 'f_vi')}" if drecs[0].synthetic else
@@ -267,7 +144,7 @@ def run(args, out):
              "has not. The unmasked fit is shown beside it.")
     if any(r.synthetic for r in recs):
         sec.note("The shipped records are SYNTHETIC (data/bench/SYNTHETIC_*.csv): the SpEhsa FMU with "
-                 "known friction (0.020, 0.0327, 0.050 N.m), 0.5 mm backlash and seeded sensor noise. "
+                 f"known friction (0.020, {T_CU_PAPER:g}, 0.050 N.m), 0.5 mm backlash and seeded sensor noise. "
                  "Recovering their T_cu verifies the identification procedure; it says nothing about "
                  "the real prototype. A user's own record goes in with --record (format: docs/bench.md).")
     return sec

@@ -19,11 +19,14 @@ and the sensor noise do to the comparison -- not the model's validity; the row
 from pathlib import Path
 
 
-from harness import bench, options, plots
+from harness import options, plots
+from harness.bench import bench_params
 from harness.bench_record import read_record
+from harness.experiments import identification
+from harness.experiments.replay import simulate_record, test_frequency
 from harness.report import Section
+from harness.signals import nrmsd
 from harness.tables import write_csv
-from harness.scenarios import fig10
 
 NAME = "fig11"
 TITLE = "Fig. 11: model vs record, triangular 10 mm at 0.5 / 2 / 4 Hz: NRMSD of force and voltage"
@@ -44,21 +47,19 @@ def add_arguments(parser):
 
 def identified_T_cu():
     """T_cu by the Fig. 10 procedure on the shipped quasi-static record (0.0327 truth)."""
-    rec = read_record(fig10.DATA / fig10.PRIMARY)
-    fit, _ = fig10.identify_coulomb(rec)
-    return fit.value
+    return identification.primary_T_cu()
 
 
 def compare(rec, T_cu, cutoff=None, backlash=0.0):
     """Model (bench model, given T_cu and backlash) driven by the record: returns
     (sim dict, force NRMSD %, voltage NRMSD %)."""
-    p = bench.bench_params(T_cu=T_cu, backlash=backlash, f_vi=0.0)
-    s = bench.simulate_record(rec, p, cutoff)
-    return s, bench.nrmsd(s["F_end"], rec.F), bench.nrmsd(s["u_gen"], rec.u)
+    p = bench_params(T_cu=T_cu, backlash=backlash, f_vi=0.0)
+    s = simulate_record(rec, p, cutoff)
+    return s, nrmsd(s["F_end"], rec.F), nrmsd(s["u_gen"], rec.u)
 
 
 def run(args, out):
-    paths = args.record or [fig10.DATA / n for n in fig10.DYNAMIC]
+    paths = args.record or [identification.DATA / n for n in identification.DYNAMIC]
     recs = [read_record(p) for p in paths]
     T_cu = identified_T_cu() if args.T_cu is None else args.T_cu
     sec = Section(NAME, TITLE, "python -m harness fig11" + ("" if args.record is None else " --record ..."),
@@ -68,7 +69,7 @@ def run(args, out):
     fig, ax = plots.figure(len(recs), 2, size=(4.6, 3.2))
     rows = []
     for j, rec in enumerate(recs):
-        f = bench.test_frequency(rec)
+        f = test_frequency(rec)
         s, nF, nU = compare(rec, T_cu, args.cutoff)
         pF, pU = PAPER.get(round(f, 3), (None, None))
         tag = f"{f:g} Hz"

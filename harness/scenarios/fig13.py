@@ -43,7 +43,7 @@ def run(args, out):
     gen = cal.generator
     sec = Section(NAME, TITLE, f"python -m harness fig13 --reading {args.reading!r} --load {args.load:g}",
                   f"bench model: prototype set with K_gen = K_i = {cal.K:.4g} V.s/rad (fitted), R_i "
-                  f"{gen['R_i']:g} ohm (fixed), T_cu 0.0327 N.m; {args.load:g} ohm (assumed); sine about "
+                  f"{gen['R_i']:g} ohm (fixed), T_cu {bench.T_CU_PAPER:g} N.m; {args.load:g} ohm (assumed); sine about "
                   "mid-stroke, 3 periods after 1")
     sec.add("K_gen = K_i fitted to Fig. 13", None, cal.K, "V.s/rad",
             note=f"start (datasheet class, params.PROTOTYPE) {cal.K_start:.4g}; {cal.iterations} iterations, "

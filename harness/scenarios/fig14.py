@@ -14,7 +14,7 @@ from harness import options, plots, sweep, system
 from harness.errors import UserError
 from harness.report import FAILED, Section
 from harness.tables import write_csv
-from harness.scenarios.table1 import run_cell
+from harness.experiments.road import run_cell
 
 NAME = "fig14"
 TITLE = "Fig. 14: class B road at 70 km/h: road, suspension displacement, instantaneous power"

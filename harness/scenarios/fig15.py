@@ -1,7 +1,7 @@
 """Fig. 15: crossing the 75 mm x 300 mm speed bump at 10, 15 and 20 km/h: (a) rear shock
 displacement, (b) generator voltage, (c) electrical power.
 
-The same runs as Table II (``harness.scenarios.table2.bump_run``, point-contact tyres),
+The same runs as Table II (``harness.experiments.bump.bump_run``, point-contact tyres),
 plotted against the time since the front wheel reached the bump. The paper's figure has
 no numbers; the rows give peaks for reference. The shock bottoms at every speed (the
 motorcycle's rear wheel travel is 56 mm against a 75 mm bump, docs/motorcycle.md): the
@@ -12,7 +12,7 @@ stroke beyond 40 mm is the end-stop rubber's compression.
 from harness import plots, sweep, system
 from harness.report import FAILED, Section
 from harness.tables import write_csv
-from harness.scenarios.table2 import SPEEDS, WINDOW, bump_run
+from harness.experiments.bump import SPEEDS, WINDOW, bump_run
 
 NAME = "fig15"
 TITLE = "Fig. 15: speed bump at 10/15/20 km/h: displacement, voltage, power"

@@ -20,17 +20,19 @@ stretch of the class B, 60 km/h road.
 
 import numpy as np
 
+from fmu_src.sp_ehsa.params import DEFAULTS as SPEHSA_DEFAULTS
 from harness import options, plots, sweep, system
-from harness.drive import drive, sine
+from harness.drive import drive
+from harness.experiments import bump, road
+from harness.motion import OFFSET, Sine
 from harness.report import FAILED, Section
 from harness.tables import write_csv
-from harness.scenarios import table1, table2
 
 NAME = "fig16"
 TITLE = "Fig. 16: mechanical power in vs electrical power out; average efficiency (paper 61.08 %)"
 
 PAPER_EFFICIENCY = 61.08
-SINE = (0.010, 2.0, 0.020)   # amplitude [m], frequency [Hz], offset [m] (assumed)
+SINE = (0.010, 2.0, OFFSET)   # amplitude [m], frequency [Hz] (assumed), offset: mid-stroke
 DURATION = 20.0              # s per Table I cell
 QUICK_DURATION = 5.0
 
@@ -42,15 +44,15 @@ def add_arguments(parser):
 
 def _task(task):
     if task["kind"] == "road":
-        return table1.run_cell(task)
-    return table2.bump_run(task)
+        return road.run_cell(task)
+    return bump.bump_run(task)
 
 
 def run(args, out):
     duration = args.duration if args.duration is not None else (QUICK_DURATION if args.quick else DURATION)
-    tasks = [{"kind": "road", "road_class": table1.CLASSES.index(c) + 1, "speed": v, "seed": 1,
-              "duration": duration, "label": f"{c} {v:g} km/h"} for c, v, p in table1.cells() if p is not None]
-    tasks += [{"kind": "bump", "speed": v, "label": f"bump {v:g} km/h"} for v in table2.SPEEDS]
+    tasks = [{"kind": "road", "road_class": road.CLASSES.index(c) + 1, "speed": v, "seed": 1,
+              "duration": duration, "label": f"{c} {v:g} km/h"} for c, v, p in road.cells() if p is not None]
+    tasks += [{"kind": "bump", "speed": v, "label": f"bump {v:g} km/h"} for v in bump.SPEEDS]
     tasks.append({"kind": "road", "road_class": 2, "speed": 60.0, "seed": 1, "duration": 3.0, "record": True,
                   "label": "B 60 km/h (plotted)"})
     res = sweep.run(_task, tasks, jobs=getattr(args, "jobs", None), label="efficiency runs")
@@ -71,7 +73,7 @@ def run(args, out):
         per.append((t["label"], el, me, el / me))
     amp, freq, off = SINE
     t_end = 5.0 / freq
-    d = drive(sine(amp, freq, off), t_end, system.STEP, outputs=("P_mech", "P_elec", "E_mech", "E_elec"),
+    d = drive(Sine(amp, freq, off), t_end, system.STEP, outputs=("P_mech", "P_elec", "E_mech", "E_elec"),
               name="fig16")
     keep = d["t"] > 1.0 / freq   # whole periods after the first
     k0 = int(np.argmax(keep)) - 1
@@ -95,7 +97,7 @@ def run(args, out):
         sec.add(f"efficiency {label}", None, FAILED, "%", note=f"run FAILED: {reason}")
     sec.note("Where the losses go: the gear train passes 0.98 x 0.95 x 0.87 = 81 % of the power that drives "
              "the generator; the generator keeps R/(R + R_i) of the rest (98.4 % at 6.80 ohm, 96.5 % at 3.01 "
-             "ohm); the Coulomb friction (T_cu 0.0327 N.m on the generator shaft, 27 N at the stroke) takes a "
+             f"ohm); the Coulomb friction (T_cu {SPEHSA_DEFAULTS['T_cu']:g} N.m on the generator shaft, 27 N at the stroke) takes a "
              "share that shrinks as the stroke speed grows, so the efficiency rises with roughness and speed; "
              "the end stops (in E_mech, not in E_elec) lower it on rough roads and over the bump.")
     # figure: sine and road stretch

@@ -21,16 +21,18 @@ acceleration of the sprung mass at its centre of gravity (bike ``a_body``).
 
 import numpy as np
 
+from fmu_src.road.params import DEFAULTS as ROAD_DEFAULTS
 from harness import iso2631, options, plots, sweep, system
 from harness.errors import UserError
 from harness.report import FAILED, Section
 from harness.tables import write_csv
+from harness.units import kmh_to_ms
 
 NAME = "fig17"
 TITLE = "Fig. 17: sprung-mass acceleration over a point obstacle, EHSA vs oil damper"
 
 SPEED = 30.0       # km/h, assumed
-X_OBSTACLE = 2.0   # m
+X_OBSTACLE = ROAD_DEFAULTS["x_obstacle"]   # m, RoadProfile default
 PRE, POST = 0.2, 3.0
 #: s; the rear wheel's impact makes a spike in a_body (the SP-EHSA's inerter couples the
 #: wheel's acceleration into the body) that the Jacobi coupling's force extrapolation
@@ -48,7 +50,7 @@ def obstacle_run(task):
     """One crossing of the cleat; ``task``: speed, rear_damper (0 EHSA, 1 oil), step."""
     speed = float(task["speed"])
     h = float(task.get("step", STEP))
-    t_front = X_OBSTACLE / (speed / 3.6)
+    t_front = X_OBSTACLE / kmh_to_ms(speed)
     t_end = t_front + POST
     over = {"road": {"mode": 2, "speed": speed, "x_obstacle": X_OBSTACLE},
             "bike": {"rear_damper": int(task["rear_damper"])}}

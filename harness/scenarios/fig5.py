@@ -16,7 +16,8 @@ import numpy as np
 from fmu_src.sp_ehsa import drivetrain, generator
 from fmu_src.sp_ehsa.params import parameter_set
 from harness import options, plots
-from harness.drive import drive, sine
+from harness.drive import drive
+from harness.motion import OFFSET, Sine
 from harness.report import Section
 from harness.tables import write_csv
 
@@ -26,7 +27,6 @@ TITLE = "Fig. 5: equation model vs computational model (FMU), 5 ohm, sinusoidal 
 R_LOAD = 5.0
 AMPLITUDE = 0.010   # m; the paper gives none for Fig. 5 (assumed)
 FREQUENCY = 1.0     # Hz (assumed)
-OFFSET = 0.020      # m, mid-stroke
 H = 1e-3
 
 
@@ -46,7 +46,7 @@ def _fit(t, f, amp, w, x0):
 
 def run_case(params, amp, freq, t_end):
     """Drive the FMU; return (t_mid, F_mean) over the last whole periods."""
-    res = drive(sine(amp, freq, OFFSET), t_end, H, params=params, outputs=("F_mean",),
+    res = drive(Sine(amp, freq, OFFSET), t_end, H, params=params, outputs=("F_mean",),
                 inputs={"R_load": R_LOAD}, name="fig5")
     keep = res["t_mid"] >= t_end - np.floor(t_end * freq - 1.0) / freq
     return res["t_mid"][keep], res["F_mean"][keep]

@@ -26,23 +26,13 @@ import numpy as np
 
 from harness import options, plots, sweep, system
 from harness.errors import UserError
+from harness.experiments.road import CLASSES, PAPER, SETTLE, SPEEDS, cells, run_cell, window_start  # noqa: F401
 from harness.report import FAILED, Section
 from harness.tables import write_csv
 
 NAME = "table1"
 TITLE = "Table I: harvested power by road class and speed (ISO 8608 A-E, 20-100 km/h)"
 
-CLASSES = "ABCDE"
-SPEEDS = (20.0, 40.0, 60.0, 80.0, 100.0)
-#: the paper's Table I [W]; None where it has a dash
-PAPER = {
-    "A": (1.23, 2.49, 3.79, 5.17, 6.42),
-    "B": (4.52, 9.84, 19.68, 35.36, 78.58),
-    "C": (16.78, 39.46, 78.72, None, None),
-    "D": (79.22, 156.52, None, None, None),
-    "E": (306.45, None, None, None, None),
-}
-SETTLE = 1.0        # s after the rear wheel reaches the end of the fade-in
 DURATION = 60.0     # s of measurement per seed (full run)
 SEEDS = 4           # seeds per cell to start with (full run)
 MAX_SEEDS = 12
@@ -64,56 +54,6 @@ def add_arguments(parser):
                         help="Dask scheduler address (tcp://host:8786): run the cells on that cluster")
 
 
-def window_start(speed, wheelbase):
-    """Start of the measurement window [s]: the rear wheel past the fade-in, plus SETTLE."""
-    return (system.RAMP + wheelbase) / (speed / 3.6) + SETTLE
-
-
-def _wheelbase():
-    return system.parameters()["road"]["wheelbase"]
-
-
-def run_cell(task):
-    """One random-road run. ``task``: road_class (1..8), speed [km/h], seed,
-    duration [s], step [s]; optional scheme, bike (overrides), absorber (overrides),
-    record (True: return the time series too). Returns a dict of measures."""
-    cls, speed, seed = int(task["road_class"]), float(task["speed"]), int(task["seed"])
-    h, duration = float(task.get("step", system.STEP)), float(task["duration"])
-    scheme = task.get("scheme", system.SCHEME)
-    wb = _wheelbase()
-    t0 = window_start(speed, wb)
-    V = speed / 3.6
-    length = max(100.0, V * (t0 + duration) + 20.0)
-    over = {"road": {"mode": 0, "road_class": cls, "speed": speed, "seed": seed, "length": length}}
-    for k in ("bike", "absorber"):
-        if task.get(k):
-            over[k] = dict(task[k])
-    names = ["absorber.E_elec", "absorber.E_mech", "absorber.P_elec", "bike.x_shock", "bike.F_tyre_rear"]
-    if task.get("record"):
-        names += ["road.z_front", "road.z_rear", "absorber.u_gen", "absorber.P_mech", "bike.a_body"]
-    with system.load(over, scheme=scheme) as sysm:
-        ab = sysm.slaves["absorber"]
-        sysm.run(t0, h, scheme=scheme)
-        e0, m0, hits0 = ab.get("E_elec"), ab.get("E_mech"), ab.get("stop_hits")
-        res = sysm.run(duration, h, record=names, scheme=scheme)
-        hits1 = ab.get("stop_hits")
-    T = res["t"][-1] - res["t"][0] + h
-    p = res["absorber.P_elec"]
-    x = res["bike.x_shock"]
-    out = {
-        "road_class": cls, "speed": speed, "seed": seed, "duration": T, "step": h, "scheme": scheme,
-        "P_mean": (res["absorber.E_elec"][-1] - e0) / T,
-        "P_rms": float(np.sqrt(np.mean(p * p))),
-        "P_mech": (res["absorber.E_mech"][-1] - m0) / T,
-        "x_max": float(x.max()), "x_min": float(x.min()),
-        "stop_hits": int(hits1 - hits0),
-        "airborne": float(np.mean(res["bike.F_tyre_rear"] <= 0.0)),
-    }
-    if task.get("record"):
-        out["series"] = {k: v for k, v in res.items()}
-    return out
-
-
 def _settings(args):
     q = bool(getattr(args, "quick", False))
     duration = args.duration if args.duration is not None else (QUICK["duration"] if q else DURATION)
@@ -126,11 +66,6 @@ def _settings(args):
     if not (0.0 < args.step <= 2e-3):
         raise UserError(f"--step {args.step!r} must be in (0, 0.002] s")
     return duration, seeds, max_seeds
-
-
-def cells():
-    """(class letter, speed, paper value or None) for every cell of the 5 x 5 grid."""
-    return [(c, v, PAPER[c][j]) for c in CLASSES for j, v in enumerate(SPEEDS)]
 
 
 def sweep_cells(grid, duration, seeds, max_seeds, sem_target, step, jobs=None, scheduler=None,

@@ -26,80 +26,19 @@ import numpy as np
 
 from harness import options, plots, sweep, system
 from harness.errors import UserError
+from harness.experiments.bump import (BUMP_HEIGHT, BUMP_LENGTH, PAPER, SPEEDS, WHEEL_RADIUS, WINDOW,  # noqa: F401
+                                      X_OBSTACLE, bump_run,
+                                      enveloped_chord, system_wheelbase)
 from harness.report import FAILED, Section
 from harness.tables import write_csv
 
 NAME = "table2"
 TITLE = "Table II: average power over the 75 mm x 300 mm speed bump, 10/15/20 km/h"
 
-SPEEDS = (10.0, 15.0, 20.0)
-PAPER = (14.67, 31.39, 47.38)   # W, averaged over 1 s
-WINDOW = 1.0                    # s
-TAIL = 1.5                      # s simulated after the window (for the whole-passage energy)
-WHEEL_RADIUS = 0.30             # m, assumed (17 in. rim + tyre) for the rigid-wheel variant
-BUMP_LENGTH = 0.300             # m, RoadProfile default (paper: 300 mm)
-BUMP_HEIGHT = 0.075             # m, RoadProfile default (paper: 75 mm)
-X_OBSTACLE = 2.0                # m, RoadProfile default
-
-
 def add_arguments(parser):
     parser.add_argument("--step", type=options.FINITE, default=system.STEP, help="communication step [s] (default 1e-3)")
     parser.add_argument("--wheel-radius", type=options.FINITE, default=WHEEL_RADIUS,
                         help="wheel radius of the rigid-wheel variant [m] (default 0.30)")
-
-
-def enveloped_chord(chord=BUMP_LENGTH, height=BUMP_HEIGHT, wheel_radius=WHEEL_RADIUS):
-    """Chord of the circular bump traced by the centre of a rigid wheel (minus its
-    radius) over a circular bump of ``chord`` and ``height``."""
-    r_b = (chord * chord / 4.0 + height * height) / (2.0 * height)
-    r = r_b + wheel_radius
-    return 2.0 * math.sqrt(r * r - (r - height) ** 2)
-
-
-def bump_run(task):
-    """One crossing. ``task``: speed [km/h]; optional step, scheme, road (overrides),
-    bike (overrides), record (True: return the time series). Returns a dict."""
-    speed = float(task["speed"])
-    h = float(task.get("step", system.STEP))
-    scheme = task.get("scheme", system.SCHEME)
-    road = {"mode": 1, "speed": speed, "x_obstacle": X_OBSTACLE}
-    road.update(task.get("road") or {})
-    V = speed / 3.6
-    t_front = road["x_obstacle"] / V
-    t_end = t_front + WINDOW + TAIL
-    over = {"road": road}
-    if task.get("bike"):
-        over["bike"] = dict(task["bike"])
-    names = ["absorber.E_elec", "absorber.E_mech", "absorber.P_elec", "absorber.u_gen", "bike.x_shock",
-             "bike.F_tyre_front", "bike.F_tyre_rear", "road.z_front", "road.z_rear"]
-    with system.load(over, scheme=scheme) as sysm:
-        res = sysm.run(t_end, h, record=names, scheme=scheme)
-        hits = sysm.slaves["absorber"].get("stop_hits")
-    t = np.r_[0.0, res["t"]]
-    E = np.r_[0.0, res["absorber.E_elec"]]
-    Em = np.r_[0.0, res["absorber.E_mech"]]
-    t1 = t_front + WINDOW
-    e_win = float(np.interp(t1, t, E) - np.interp(t_front, t, E))
-    m_win = float(np.interp(t1, t, Em) - np.interp(t_front, t, Em))
-    inwin = (res["t"] > t_front) & (res["t"] <= t1 + 1e-12)
-    out = {
-        "speed": speed, "step": h, "scheme": scheme, "t_front": t_front,
-        "t_rear": t_front + system_wheelbase() / V,
-        "P_avg": e_win / WINDOW, "E_window": e_win, "E_mech_window": m_win,
-        "E_total": float(E[-1]), "x_max": float(res["bike.x_shock"].max()),
-        "x_min": float(res["bike.x_shock"].min()), "u_peak": float(np.abs(res["absorber.u_gen"]).max()),
-        "P_peak": float(res["absorber.P_elec"][inwin].max()), "stop_hits": int(hits),
-        "airborne_front": float(np.sum(res["bike.F_tyre_front"] <= 0.0) * h),
-        "airborne_rear": float(np.sum(res["bike.F_tyre_rear"] <= 0.0) * h),
-        "bump_length": road.get("bump_length", BUMP_LENGTH),
-    }
-    if task.get("record"):
-        out["series"] = res
-    return out
-
-
-def system_wheelbase():
-    return system.parameters()["road"]["wheelbase"]
 
 
 def crossings(step=system.STEP, wheel_radius=WHEEL_RADIUS, jobs=None, record=False, progress=True):
