@@ -43,7 +43,7 @@ def make_parser():
     b = sub.add_parser("build", help="build the FMUs into fmus/")
     b.add_argument("--model", action="append", help="build only this model (repeatable)")
     b.add_argument("--dest", type=Path, default=None, help="output directory (default: fmus/)")
-    sub.add_parser("docs", help="regenerate the README's variable and parameter tables")
+    sub.add_parser("docs", help="regenerate every FMU's variable and parameter tables (README, docs/)")
     r = sub.add_parser("reproduce", help="run every scenario and write results/report.md")
     _common(r)
     for name in scenarios.ORDER:
@@ -107,8 +107,10 @@ def main(argv=None):
                     print(path)
             return 0
         if args.command == "docs":
-            from harness.docs import update_readme
-            print("README.md updated" if update_readme() else "README.md already up to date")
+            from harness.docs import ROOT, update_all
+            changed = update_all()
+            print("updated: " + ", ".join(str(p.relative_to(ROOT)) for p in changed) if changed
+                  else "docs tables already up to date")
             return 0
         if args.command == "reproduce":
             t0 = time.perf_counter()

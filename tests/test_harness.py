@@ -20,6 +20,18 @@ def test_readme_tables_are_generated_from_the_code():
     assert docs.render(text, docs.blocks()) == text, "README tables are stale: run `python -m harness docs`"
 
 
+def test_every_fmu_has_its_tables_generated_on_its_page():
+    """Each FMU of the build has a page with both blocks (render raises KeyError on a
+    missing one), and no page is stale."""
+    from harness.build import MODELS
+    assert set(docs.PAGES) == set(MODELS)
+    for model in MODELS:
+        text = docs.PAGES[model].read_text()
+        for name, body in docs.fmu_blocks(model).items():
+            assert f"<!-- BEGIN {name} -->\n{body}\n<!-- END {name} -->" in text, (model, name)
+    assert docs.stale() == [], "docs tables are stale: run `python -m harness docs`"
+
+
 def test_readme_opens_with_the_two_commands():
     lines = [ln for ln in docs.README.read_text().splitlines() if ln.startswith("make ")]
     assert lines[0].startswith("make reproduce") and lines[1].startswith("make test")

@@ -451,9 +451,11 @@ def test_fmu_state_round_trip():
 
 
 def test_docs_table_is_current():
-    from fmu_src.road.params import table_markdown
+    """docs/road.md's tables are generated (harness.docs); every variable is in them."""
+    from harness import docs
     doc = (Path(__file__).resolve().parent.parent / "docs" / "road.md").read_text()
-    assert table_markdown() in doc
+    for body in docs.fmu_blocks("RoadProfile").values():
+        assert body in doc
     from fmu_src.RoadProfile import VARIABLES
     for v in VARIABLES:
         assert f"| `{v.name}` | {v.causality} | {v.unit} |" in doc, v.name
