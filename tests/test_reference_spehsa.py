@@ -128,9 +128,13 @@ H_MAX_FINE = 1e-5
 TOL_FINE_SIGNAL = 2e-5
 TOL_FINE_ENERGY = 5e-6
 
-#: cases whose energies the fine tier checks; "mode1 R_load switching" is left to
-#: test_energy_books_follow_an_R_load_change (a known defect, see there)
+#: cases whose energies the fine tier checks against TOL_FINE_ENERGY; "mode1 R_load
+#: switching" against TOL_FINE_SWITCHING: after each R_load change the current settles
+#: within L_i/(R_i + R_load) = 6-16 us, and the FMU books i^2 by the trapezoidal rule
+#: over pieces that are, past the first located ones (h_max/128), 5-10 us long, about
+#: tau: measured 9.9e-6 (E_elec; 6.1e-5 before the first piece was located)
 ENERGY_CASES = [c for c in CASES if c != "mode1 R_load switching"]
+TOL_FINE_SWITCHING = 2e-5
 
 
 def _over(dev, names, tol):
@@ -151,6 +155,13 @@ def test_energies_match_the_reference(fine, case):
     TOL_FINE_ENERGY of their peak (each loss from its own mechanism in the reference)."""
     dev = deviations(fine(case), reference(case))
     assert not _over(dev, ENERGIES, TOL_FINE_ENERGY), _over(dev, ENERGIES, TOL_FINE_ENERGY)
+
+
+def test_energies_match_the_reference_through_R_load_changes(fine):
+    """R_load stepping 3 <-> 8 Ohm every 40 ms: the energies within TOL_FINE_SWITCHING."""
+    case = "mode1 R_load switching"
+    dev = deviations(fine(case), reference(case))
+    assert not _over(dev, ENERGIES, TOL_FINE_SWITCHING), _over(dev, ENERGIES, TOL_FINE_SWITCHING)
 
 
 def test_the_cases_exercise_what_they_name():
@@ -202,12 +213,14 @@ def test_one_percent_of_any_parameter_breaks_the_tolerance(case, name, factor):
 #: energies booked by the trapezoidal rule (second order). Measured worst (signals,
 #: energies): mode0 6e-5, 1.3e-4; generic 5e-6, 2.9e-4; paper efficiency 1e-6, 2e-4;
 #: backlash 5.4e-4 (F_mean at the take-up), 2.7e-4; end stops 1e-4, 1e-4; bridge
-#: 6.3e-4 (u_gen at the onset), 9.7e-4; bus swinging 5.7e-4, 1.5e-3.
+#: 6.3e-4 (u_gen at the onset), 9.7e-4; bus swinging 5.7e-4, 1.5e-3; R_load switching
+#: 4.3e-5, 6.3e-4 (E_copper; E_elec 4.9e-4, was 1.6e-2 with each change booked
+#: trapezoidally over a whole 1 ms piece: a new R_load is a regime change at t_k).
 TOL_DEFAULT = {
     "mode0 R_comp/R_ext": (2e-4, 5e-4),
     "mode1 generic parameters": (2e-4, 1e-3),
     "mode1 paper efficiency": (2e-4, 1e-3),
-    "mode1 R_load switching": (2e-4, None),
+    "mode1 R_load switching": (2e-4, 1e-3),
     "mode2 bridge onto 12 V": (2e-3, 3e-3),
     "mode2 bus voltage swinging": (2e-3, 4e-3),
     "backlash 1 mm": (2e-3, 1e-3),
@@ -232,7 +245,7 @@ def test_default_numerics_match_the_reference(default, case):
 #: energies booked by the trapezoidal rule (E_mech and E_stored are exact: impulse, state)
 TRAPEZOIDAL = ("E_elec", "E_fric", "E_copper", "E_gear", "E_loss")
 ORDER_CASES = ["mode0 R_comp/R_ext", "mode1 generic parameters", "mode1 paper efficiency", "backlash 1 mm",
-               "end stops"]
+               "end stops", "mode1 R_load switching"]
 
 
 @pytest.mark.parametrize("case", ORDER_CASES)

@@ -162,6 +162,26 @@ def test_energy_audit_with_end_stops_and_instantaneous_velocities(motorcycle, fr
     assert a.E["mech"] == pytest.approx(b.E["mech"], rel=1e-2)
 
 
+@pytest.mark.parametrize("period", [0.5, 0.04])
+def test_energy_audit_with_R_load_switching(motorcycle, period):
+    """load_mode 1 with R_load stepping 3 <-> 8 Ohm every ``period`` (a host's load
+    switch), 10 mm at 2 Hz for 10 s: the audit closes to 0.1 %. The current settles to a
+    new R_load within L_i/(R_i + R_load) = 6-16 us, so a change is a regime switch at
+    the step's start and the first piece is located to h/128; booked trapezoidally over
+    the whole 1 ms piece it left -0.14 % (0.5 s) and -0.87 % (40 ms). Measured: -2.8e-5
+    and -1.05e-4."""
+    p = dict(motorcycle, load_mode=1)
+    a = Absorber(p)
+    h, n, w = 1e-3, 10000, 2 * math.pi * 2.0
+    x = [0.02 + 0.01 * math.sin(w * k * h) for k in range(n + 1)]
+    R = [3.0 if (k * h // period) % 2 == 0 else 8.0 for k in range(n)]
+    a.start(x[0], (x[1] - x[0]) / h, R[0], 12.0)
+    for k in range(n):
+        a.step(x[k], (x[k + 1] - x[k]) / h, R[k], 12.0, h)
+    assert a.E["mech"] > 100.0 and a.E["elec"] > 0.5 * a.E["mech"]
+    assert abs(_closure(a)) < 1e-3 * a.E["mech"], _closure(a) / a.E["mech"]
+
+
 @pytest.mark.parametrize("case", ["mode0 default", "mode2 bridge 5 V", "backlash 1 mm", "end stops hit"])
 def test_passive_at_every_step(motorcycle, case):
     """E_elec <= E_mech (+ the energy stored at the start, zero from rest) at every

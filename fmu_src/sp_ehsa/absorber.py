@@ -14,7 +14,8 @@ a bridge onto v_bus), tau_f the regularised friction. Within one combination of 
 ("regime") the system is linear with constant inputs (v is constant over a step under
 the first-order hold of x), so it is advanced exactly by a matrix exponential, cached
 per regime and step length. A step whose regime changes is halved until the change is
-located to within h_max / 2**MAX_DEPTH. The current is a state of the exact update, so
+located to within h_max / 2**MAX_DEPTH; a new R_load is a change at the step's start,
+located the same way. The current is a state of the exact update, so
 the electrical time constant (tens of microseconds) never limits the step.
 """
 
@@ -271,6 +272,11 @@ class Absorber:
         x0 = self.x
         vc = v + (x - x0) / h
         self.v = vc
+        # a new R_load (mode 1) switches the load at t_k: the current settles to it within
+        # L_i/(R_i + R_load) (6-16 us), far inside a step, so the step's first piece is
+        # located as a regime switch at t_k would be (halved down to h/2**MAX_DEPTH),
+        # else the trapezoidal books of i^2 would span the jump
+        switched = self.mode == 1 and R_load != self._R_load
         self._R_load = R_load
         self._v_bus = v_bus
         self._Voff = v_bus + self.Vd
@@ -279,11 +285,12 @@ class Absorber:
         self._impulse = 0.0
         hm = self.h_max
         if h <= hm:
-            self._advance(h, 0)
+            self._advance(h, 0, switched)
         else:
             n = int(math.ceil(h / hm - 1e-9))
             hs = h / n
-            for _ in range(n):
+            self._advance(hs, 0, switched)
+            for _ in range(n - 1):
                 self._advance(hs, 0)
         x1 = x + v * h          # = x0 + vc h up to rounding; the hold's end is the contract
         stroke = self.stroke
@@ -329,9 +336,15 @@ class Absorber:
         self.outside = x1 < 0.0 or x1 > stroke
         return msgs
 
-    def _advance(self, h, depth):
+    def _advance(self, h, depth, switched=False):
         """Advance the internal state over h, halving where the regime changes, and book
-        the energy of the piece: kinetic terms exact, the rest trapezoidal."""
+        the energy of the piece: kinetic terms exact, the rest trapezoidal. ``switched``:
+        the regime changed at the start of h (a new R_load): the first half is halved
+        again, down to MAX_DEPTH, as for a switch located at the start."""
+        if switched and depth < MAX_DEPTH:
+            self._advance(0.5 * h, depth + 1, True)
+            self._advance(0.5 * h, depth + 1)
+            return
         v = self.v
         d, u, i = self.d, self.u, self.i
         regime_code = self._code
