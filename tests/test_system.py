@@ -174,7 +174,7 @@ def test_bump_runs_are_physical():
             assert 0.0 < r["E_window"] <= r["E_total"] + 1e-9
             # at most what the train and the generator pass on: eta_pp eta_ec eta_mul R/(R + R_i),
             # 0.80997 * 6.80/6.908 = 0.797 compressing (0.782 extending); friction, the
-            # belt, inertia and the end stops (the bump bottoms) take more: measured 0.50..0.59
+            # belt, inertia and the end stops (the bump bottoms) take more: measured 0.53..0.61
             assert 0.45 < r["E_window"] / r["E_mech_window"] < 0.80997 * 6.80 / 6.908, "efficiency"
         assert pc["x_max"] > 0.040 and pc["stop_hits"] > 0, "the 75 mm bump bottoms the 56 mm wheel travel"
         assert rw["E_window"] < pc["E_window"], "a smoother bump gives less energy"
