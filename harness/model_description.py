@@ -51,6 +51,7 @@ import uuid
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
+from fmu_src.fmi.table import declaration_order
 from fmu_src.fmi.units import DISPLAY_UNITS, UNITS
 
 #: the GUID / instantiationToken written until ``stamp_guid`` replaces it
@@ -124,7 +125,7 @@ def variables(slave_cls):
 
     params = {p.name for p in slave_cls.TABLE}
     # value-reference order: the slave's append-only declaration order
-    for v in slave_cls.declarations():
+    for v in declaration_order(slave_cls.TABLE, slave_cls.VARIABLES):
         if v.name in params:
             add(v, "parameter", "fixed", v.value, None)
             continue

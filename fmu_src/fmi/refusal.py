@@ -27,8 +27,9 @@ except (AttributeError, OSError):   # an interpreter without the C API exported
     _INCREF = None
 
 
-class Refused(Exception):
-    """A call refused by the slave; the reason has been logged at fmi2Error."""
+class Refused(ValueError):
+    """A call refused by the slave; the reason has been logged at fmi2Error (a ValueError,
+    as the slaves raised before)."""
 
 
 def hold_for_release(slave):

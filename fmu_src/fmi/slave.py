@@ -36,6 +36,7 @@ from pythonfmu.variables import Integer, Real
 from . import state as fmu_state
 from .envelope import violation
 from .refusal import Refused, refuse
+from .table import declaration_order
 
 _CAUSALITY = {
     "input": Fmi2Causality.input,
@@ -123,12 +124,8 @@ class PhysicsSlave(Fmi2Slave):
 
     @classmethod
     def declarations(cls):
-        """Parameters and variables in value-reference order: by release, and within a
-        release the table first, then the variables, each in declaration order. New
-        entries carry a later release, so existing value references never move."""
-        entries = [(getattr(p, "release", 0), 0, k, p) for k, p in enumerate(cls.TABLE)]
-        entries += [(v.release, 1, k, v) for k, v in enumerate(cls.VARIABLES)]
-        return [e[3] for e in sorted(entries, key=lambda e: e[:3])]
+        """Parameters and variables in value-reference order (``table.declaration_order``)."""
+        return declaration_order(cls.TABLE, cls.VARIABLES)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -71,6 +71,15 @@ class Param:
         return f"{left}{lo}, {hi}{right}"
 
 
+def declaration_order(table, variables):
+    """Parameters and variables in value-reference order: by release, and within a
+    release the table first, then the variables, each in declaration order. New
+    entries carry a later release, so existing value references never move."""
+    entries = [(getattr(p, "release", 0), 0, k, p) for k, p in enumerate(table)]
+    entries += [(getattr(v, "release", 0), 1, k, v) for k, v in enumerate(variables)]
+    return [e[3] for e in sorted(entries, key=lambda e: e[:3])]
+
+
 def check_all(table, values):
     """Check a mapping name -> value against ``table``; return the list of reasons."""
     problems = []
