@@ -115,10 +115,15 @@ def main(argv=None):
         res = {}
         for (kind, model), d in dirs.items():
             n = args.steps * (20 if kind == "native" else 1)
-            res[kind, model] = time_per_step(exe, d, model, n, args.rounds, python=kind == "Python") / 1e3
+            try:
+                res[kind, model] = time_per_step(exe, d, model, n, args.rounds, python=kind == "Python") / 1e3
+            except subprocess.CalledProcessError as e:
+                print(f"  {kind:7s} {model:15s} failed (exit {e.returncode}; run tests/c_host/fmi2_host for its log)")
+                continue
             print(f"  {kind:7s} {model:15s} {res[kind, model]:9.3f} us")
         for model in ("BatteryCircuit", "Trivial"):
-            print(f"  Python / native, {model}: {res['Python', model] / res['native', model]:.0f}x")
+            if ("Python", model) in res:
+                print(f"  Python / native, {model}: {res['Python', model] / res['native', model]:.0f}x")
         print(f"  native BatteryCircuit / native Trivial: "
               f"{res['native', 'BatteryCircuit'] / res['native', 'Trivial']:.2f}x")
         if args.callgrind:

@@ -353,6 +353,8 @@ Status checkInputRanges(ModelInstance *comp, char *msg, size_t msg_size)
         if (v->causality != CAUSALITY_INPUT)
             continue;
         x = v->kind == KIND_REAL ? *realAt(comp, v) : (double)*intAt(comp, v);
+        if (isfinite(x) && v->lo <= x && x <= v->hi)
+            continue;                 /* the common case: no formatting */
         if (v->kind == KIND_REAL)
             pyRepr(x, val, sizeof val);
         else
