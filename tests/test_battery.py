@@ -397,7 +397,7 @@ def test_two_instances_are_independent():
 
 @pytest.mark.parametrize("bad, words", [
     ({"C_bus": -0.1}, ("C_bus", "-0.1")),
-    ({"C_bus": 0.0}, ("C_bus", "> 0")),
+    ({"C_bus": 0.0}, ("C_bus", ">= 0.001")),
     ({"soc0": 1.2}, ("soc0", "1.2")),
     ({"soc0": -0.01}, ("soc0", "-0.01")),
     ({"Q_nom": float("nan")}, ("Q_nom", "not a finite number")),

@@ -17,12 +17,12 @@ TABLE = [
           "assumed: paper VI names the capacitor, no value; 25 V aluminium electrolytic bank"
           " (2 x 47 mF screw-terminal class) or a 1 F car-audio capacitor class; sized by the"
           " coupling condition h < R_src*C_bus (1 ms needs > 9.3 mF, 0.1 F gives x10.8)"
-          "; range 0.01..2 F", 0.0, 100.0, lo_open=True),
+          "; range 0.01..2 F; bound: 1 mF, so that the bus time constant C_bus (R_s + R_0) keeps the substep above 1e-7 s", 0.001, 100.0),
     # --- battery: LiFePO4 4S, Thevenin model with one RC pair ---
     Param("Q_nom", 5.0, "A.h", "battery capacity",
           "assumed: 12.8 V LiFePO4 motorcycle starter battery class (4..8 A.h, sold as"
-          " 'PbEq 12..24 A.h'); range 1..20 A.h; the long fig19 run scales it (stated there)",
-          0.0, 1.0e4, lo_open=True),
+          " 'PbEq 12..24 A.h'); range 1..20 A.h; the long fig19 run scales it (stated there); bound: 0.1 mA.h (0.36 C), the smallest capacity the soc update resolves",
+          0.0001, 1.0e4),
     Param("soc0", 0.5, "1", "initial state of charge",
           "assumed: mid charge, an initial condition (range 0..1); fig19 sets the paper's points 1-3", 0.0, 1.0),
     Param("R_0", 0.020, "Ohm", "battery series (ohmic) resistance, pack",
@@ -30,14 +30,14 @@ TABLE = [
           ", x4 cells plus straps; range 0.01..0.06 Ohm; taken independent of soc", 0.0, 10.0),
     Param("R_1", 0.010, "Ohm", "battery polarisation resistance of the RC pair, pack",
           "assumed: first-order Thevenin fits of LiFePO4 cells give R_1 about 0.5 R_0;"
-          " range 0.003..0.03 Ohm", 0.0, 10.0, lo_open=True),
+          " range 0.003..0.03 Ohm; bound: 0.1 mOhm, so that the RC pair has a time constant", 0.0001, 10.0),
     Param("C_1", 2000.0, "F", "battery polarisation capacitance of the RC pair, pack",
           "assumed: tau_1 = R_1*C_1 = 20 s, inside the 10..60 s of LiFePO4 Thevenin fits"
-          "; range 300..6000 F", 0.0, 1.0e7, lo_open=True),
+          "; range 300..6000 F; bound: 1 F, so that the RC pair's time constant is not a substep of nanoseconds", 1.0, 1.0e7),
     # --- charge path, controller (BMS) ---
     Param("R_s", 0.010, "Ohm", "charge path resistance: wiring, fuse and the BMS charge switch",
-          "assumed: two 2..4 mOhm MOSFETs back to back plus 0.5 m of 4 mm2 cable; range 0.005..0.03",
-          0.0, 10.0, lo_open=True),
+          "assumed: two 2..4 mOhm MOSFETs back to back plus 0.5 m of 4 mm2 cable; range 0.005..0.03; bound: 0.1 mOhm, no charge path has less",
+          0.0001, 10.0),
     Param("V_max", 14.4, "V", "charge controller cut-off: the charge path opens at this terminal voltage",
           "assumed: LiFePO4 charge termination 3.60 V/cell x 4 (datasheet class 3.60..3.65 V/cell,"
           " the BMS hard limit 3.65 V = 14.6 V); range 14.2..14.6 V", 0.0, 100.0, lo_open=True),
@@ -57,11 +57,11 @@ TABLE = [
           " pulse current); range 13.6..14.6 V", 0.0, 100.0, lo_open=True),
     Param("R_slope", 0.030, "Ohm", "slope resistance of the dump regulator: i_dump = (v_bus - V_set)/R_slope",
           "assumed: equal to R_0 + R_s, so that the dump presents the full battery's"
-          " characteristic (the chopper's duty law); range 0.01..0.3 Ohm", 0.0, 100.0, lo_open=True),
+          " characteristic (the chopper's duty law); range 0.01..0.3 Ohm; bound: 1 mOhm, so that the chopper's law is not a step", 0.001, 100.0),
     Param("R_dump", 0.25, "Ohm", "dump resistor: the chopper fully on draws v_bus/R_dump",
           "assumed: aluminium-housed wirewound braking resistor 100 W class; must take the"
-          " rectifier's peak (about 30 A at 15 V) at full duty; range 0.1..0.5 Ohm",
-          0.0, 1.0e3, lo_open=True),
+          " rectifier's peak (about 30 A at 15 V) at full duty; range 0.1..0.5 Ohm; bound: 1 mOhm, as R_slope",
+          0.001, 1.0e3),
     # --- auxiliary load on the battery terminals (optional) ---
     Param("P_aux_nom", 0.0, "W", "auxiliary load on the battery terminals, power at 12.8 V (0: none)",
           "assumed: off by default (the paper has none); a resistive load, e.g. 20 W of lamps"
@@ -74,10 +74,10 @@ TABLE = [
     # --- numerics, coupling ---
     Param("h_int", 5.0e-4, "s", "largest internal substep (implicit midpoint rule)",
           "numerics: the rule is A-stable and closes the energy balance exactly at any step;"
-          " the substep is further limited to the fastest bus time constant", 0.0, 1.0, lo_open=True),
+          " the substep is further limited to the fastest bus time constant; bound: 1 us, at most 1e5 substeps per step then allow 0.1 s steps", 1e-06, 1.0),
     Param("R_src", 0.108, "Ohm", "smallest source resistance expected at i_in (the generator's R_i)",
-          "paper V: R_i = 0.108 Ohm; only sets the coupling warning (h > R_src*C_bus/2)",
-          0.0, 1.0e3, lo_open=True),
+          "paper V: R_i = 0.108 Ohm; only sets the coupling warning (h > R_src*C_bus/2); bound: 1 mOhm, only sets a warning",
+          0.001, 1.0e3),
 ]
 
 BY_NAME = {p.name: p for p in TABLE}
