@@ -46,13 +46,14 @@ docs/motorcycle.md. A master that wants chords would need a non-SSP connection.
 """
 
 import atexit
-import io
 import shutil
 import tempfile
 import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+from harness.archive import zip_bytes
+from harness import fmus
 from harness.build import FMUS, ROOT
 from harness.cosim import System
 from harness.errors import UserError
@@ -93,12 +94,11 @@ _NS = {
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
 }
-_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
 
 def _model_description(model):
     from fmpy import read_model_description
-    return read_model_description(str(FMUS / f"{model}.fmu"))
+    return read_model_description(str(fmus.path(model)))
 
 
 def _variables(model):
@@ -112,7 +112,7 @@ def default_parameters():
     ``x_shock`` after initialisation (the road is flat at t = 0 thanks to the ramp)."""
     bike_vars = _variables("Motorcycle4Dof")
     wheelbase = float(bike_vars["wheelbase"].start)
-    bike = Slave(FMUS / "Motorcycle4Dof.fmu", "bike_statics")
+    bike = Slave(fmus.path(fmus.MOTORCYCLE), "bike_statics")
     try:
         x0 = bike.get("x_shock")
     finally:
@@ -193,17 +193,11 @@ def ssd_text(sources=None, params=None, step=STEP):
 
 
 def ssp_bytes(params=None, step=STEP):
-    """The .ssp archive (deterministic: sorted entries, fixed timestamps)."""
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
-        entries = [("SystemStructure.ssd", ssd_text(params=params, step=step).encode())]
-        entries += [(f"resources/{m}.fmu", (FMUS / f"{m}.fmu").read_bytes()) for _, m in COMPONENTS]
-        for name, data in sorted(entries):
-            info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            zf.writestr(info, data)
-    return buf.getvalue()
+    """The .ssp archive (deterministic: sorted entries, fixed timestamps; the FMUs
+    inside are deflated already, so zlib's default level)."""
+    entries = [("SystemStructure.ssd", ssd_text(params=params, step=step).encode())]
+    entries += [(f"resources/{m}.fmu", fmus.path(m).read_bytes()) for _, m in COMPONENTS]
+    return zip_bytes(entries, level=None)
 
 
 def bare_ssd_text(params=None, step=STEP):

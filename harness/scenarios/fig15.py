@@ -1,18 +1,18 @@
 """Fig. 15: crossing the 75 mm x 300 mm speed bump at 10, 15 and 20 km/h: (a) rear shock
 displacement, (b) generator voltage, (c) electrical power.
 
-The same runs as Table II (``harness.scenarios.table2.bump_run``, point-contact tyres),
+The same runs as Table II (``harness.experiments.bump.bump_run``, point-contact tyres),
 plotted against the time since the front wheel reached the bump. The paper's figure has
 no numbers; the rows give peaks for reference. The shock bottoms at every speed (the
 motorcycle's rear wheel travel is 56 mm against a 75 mm bump, docs/motorcycle.md): the
 stroke beyond 40 mm is the end-stop rubber's compression.
 """
 
-import csv
 
 from harness import plots, sweep, system
 from harness.report import FAILED, Section
-from harness.scenarios.table2 import SPEEDS, WINDOW, bump_run
+from harness.tables import write_csv
+from harness.experiments.bump import SPEEDS, WINDOW, bump_run
 
 NAME = "fig15"
 TITLE = "Fig. 15: speed bump at 10/15/20 km/h: displacement, voltage, power"
@@ -61,9 +61,6 @@ def run(args, out):
     ax[2][0].set_xlabel("time since the front wheel reaches the bump [s] (shaded: the 1 s window)")
     ax[2][0].set_title("c) electrical power")
     sec.figures.append(plots.save(fig, out / "fig15.png"))
-    with open(out / "fig15_curves.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["speed_kmh", "t_since_front_s", "x_shock_m", "u_gen_V", "P_elec_W"])
-        for row in rows:
-            w.writerow([f"{q:.9g}" for q in row])
+    write_csv(out / "fig15_curves.csv", ["speed_kmh", "t_since_front_s", "x_shock_m", "u_gen_V", "P_elec_W"],
+              ([f"{q:.9g}" for q in row] for row in rows))
     return sec
