@@ -102,7 +102,7 @@ def test_refused_parameter_then_free_200_instances():
     assert_clean(rc, out, err)
     assert "refused 20" in out
     # FMPy's default logger prints what the FMU logged: the reason, once per refusal
-    assert out.count("[ERROR] parameters refused: stroke = 0.0 m is out of range: must be > 0") == 20
+    assert out.count("[ERROR] parameters refused: stroke = 0.0 m is out of range: must be >= 0.001") == 20
 
 
 def test_bad_state_blobs_are_refused_and_the_host_survives():
