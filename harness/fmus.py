@@ -2,7 +2,8 @@
 
 Every scenario, the bench, the battery pair and the SSP writer ask ``path(model)``;
 a switch between FMU variants (another directory, another build) changes this module
-only. ``variable`` reads a variable's declared attributes (start, min, max, unit) from
+only (the native builds of ``harness.native_build`` sit in fmus/native/fmi<2|3>/ under the
+same names). ``variable`` reads a variable's declared attributes (start, min, max, unit) from
 the model description, for the harness's constants that are the FMU's own limits.
 """
 

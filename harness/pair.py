@@ -46,7 +46,8 @@ def run_pair(motion, t_end, h, spehsa_params, battery_params=None, s_outputs=("F
         # the battery first: its initial v_bus is the absorber's start value; the
         # absorber then starts quasi-static, with its bridge current at t = 0
         sb, ss = "battery", "spehsa"
-        bat = pair.add(sb, battery_fmu or fmus.path(fmus.BATTERY), params=battery_params or {}, start_values={"i_in": 0.0},
+        bat = pair.add(sb, battery_fmu or fmus.path(fmus.BATTERY), params=battery_params or {},
+                       start_values={"i_in": 0.0},
                        instance_name=f"{name}_battery")
         ehsa = pair.add(ss, spehsa_fmu or fmus.path(fmus.SPEHSA), params=spehsa_params, instance_name=f"{name}_spehsa",
                         start_values={"x": float(x[0]), "v": float(v[0]), "v_bus": bat.get("v_bus")})

@@ -62,7 +62,8 @@ def synthesize_record(kind, amplitude, frequency, R_load, periods, rate, truth, 
 #: the shipped synthetic records: file name -> (kind, A, f, R, periods, rate, T_cu, seed)
 SYNTHETIC_RECORDS = {
     "SYNTHETIC_fig10_triangle_10mm_0.03Hz_10ohm_Tcu0.0200.csv": ("triangle", 0.010, 0.03, 10.0, 2, 50.0, 0.0200, 1020),
-    "SYNTHETIC_fig10_triangle_10mm_0.03Hz_10ohm_Tcu0.0327.csv": ("triangle", 0.010, 0.03, 10.0, 2, 50.0, T_CU_PAPER, 1033),
+    "SYNTHETIC_fig10_triangle_10mm_0.03Hz_10ohm_Tcu0.0327.csv": ("triangle", 0.010, 0.03, 10.0, 2, 50.0, T_CU_PAPER,
+                                                                 1033),
     "SYNTHETIC_fig10_triangle_10mm_0.03Hz_10ohm_Tcu0.0500.csv": ("triangle", 0.010, 0.03, 10.0, 2, 50.0, 0.0500, 1050),
     "SYNTHETIC_fig11_triangle_10mm_0.5Hz_10ohm.csv": ("triangle", 0.010, 0.5, 10.0, 2, 1000.0, T_CU_PAPER, 1105),
     "SYNTHETIC_fig11_triangle_10mm_2Hz_10ohm.csv": ("triangle", 0.010, 2.0, 10.0, 4, 1000.0, T_CU_PAPER, 1120),

@@ -51,7 +51,8 @@ def run(args, out):
     r0, r1 = pair(args.amplitude, args.frequency, args.backlash, args.load, cycles)
     m0, m1 = r0.metrics(), r1.metrics()
     sec = Section(NAME, TITLE, f"python -m harness fig12 --amplitude {args.amplitude} --frequency {args.frequency}",
-                  f"bench model (calibrated generator, T_cu {bench.T_CU_PAPER:g} N.m), sine {args.amplitude * 1e3:g} mm at "
+                  f"bench model (calibrated generator, T_cu {bench.T_CU_PAPER:g} N.m), "
+                  f"sine {args.amplitude * 1e3:g} mm at "
                   f"{args.frequency:g} Hz, {args.load:g} ohm; backlash 0 vs {args.backlash * 1e3:g} mm")
     sec.add("voltage RMS, model without backlash", None, m0["u_rms"], "V", note="the paper's model")
     sec.add("voltage RMS, with backlash", None, m1["u_rms"], "V", note="stands in for the experiment")

@@ -15,6 +15,7 @@ from harness.errors import UserError
 from harness.report import FAILED, Section
 from harness.tables import write_csv
 from harness.experiments.road import run_cell
+from harness.motion import STROKE
 
 NAME = "fig14"
 TITLE = "Fig. 14: class B road at 70 km/h: road, suspension displacement, instantaneous power"
@@ -53,7 +54,7 @@ def run(args, out):
     sec.add("mechanical power into the absorber", None, r["P_mech"], "W")
     sec.add("rms road height, front", None, float(np.std(s["road.z_front"])) * 1e3, "mm")
     sec.add("shock stroke min..max", None, f"{r['x_min'] * 1e3:.1f}..{r['x_max'] * 1e3:.1f}", "mm",
-            note=f"40 mm stroke, static {system.parameters()['absorber']['x'] * 1e3:.2f} mm; "
+            note=f"{STROKE * 1e3:g} mm stroke, static {system.parameters()['absorber']['x'] * 1e3:.2f} mm; "
                  f"{r['stop_hits']} stop hits")
     fig, ax = plots.figure(1, 3, size=(8.0, 2.6))
     ax[0][0].plot(t, s["road.z_front"] * 1e3, label="front")

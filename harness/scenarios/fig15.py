@@ -13,6 +13,7 @@ from harness import plots, sweep, system
 from harness.report import FAILED, Section
 from harness.tables import write_csv
 from harness.experiments.bump import SPEEDS, WINDOW, bump_run
+from harness.motion import STROKE
 
 NAME = "fig15"
 TITLE = "Fig. 15: speed bump at 10/15/20 km/h: displacement, voltage, power"
@@ -41,7 +42,7 @@ def run(args, out):
         ax[1][0].plot(tt, s["absorber.u_gen"], label=lab)
         ax[2][0].plot(tt, s["absorber.P_elec"], label=lab)
         sec.add(f"{lab}: peak stroke", None, r["x_max"] * 1e3, "mm",
-                note=f"40 mm stroke; {r['stop_hits']} stop hits; min {r['x_min'] * 1e3:.1f} mm")
+                note=f"{STROKE * 1e3:g} mm stroke; {r['stop_hits']} stop hits; min {r['x_min'] * 1e3:.1f} mm")
         sec.add(f"{lab}: peak |voltage|", None, r["u_peak"], "V")
         sec.add(f"{lab}: peak power", None, r["P_peak"], "W", note="step mean, within the 1 s window")
         sec.add(f"{lab}: energy in the 1 s window", None, r["E_window"], "J",
@@ -54,7 +55,7 @@ def run(args, out):
             a.legend(loc="upper right", fontsize=8)
     ax[0][0].axhline(40.0, color="k", lw=0.6, ls=":")
     ax[0][0].set_ylabel("stroke [mm]")
-    ax[0][0].set_title("a) rear shock displacement (compression +; > 40 mm: on the end stop)")
+    ax[0][0].set_title(f"a) rear shock displacement (compression +; > {STROKE * 1e3:g} mm: on the end stop)")
     ax[1][0].set_ylabel("u_gen [V]")
     ax[1][0].set_title("b) generator voltage")
     ax[2][0].set_ylabel("P_elec [W]")

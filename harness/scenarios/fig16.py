@@ -97,7 +97,8 @@ def run(args, out):
         sec.add(f"efficiency {label}", None, FAILED, "%", note=f"run FAILED: {reason}")
     sec.note("Where the losses go: the gear train passes 0.98 x 0.95 x 0.87 = 81 % of the power that drives "
              "the generator; the generator keeps R/(R + R_i) of the rest (98.4 % at 6.80 ohm, 96.5 % at 3.01 "
-             f"ohm); the Coulomb friction (T_cu {SPEHSA_DEFAULTS['T_cu']:g} N.m on the generator shaft, 27 N at the stroke) takes a "
+             f"ohm); the Coulomb friction (T_cu {SPEHSA_DEFAULTS['T_cu']:g} N.m on the generator shaft, 27 N at "
+             "the stroke) takes a "
              "share that shrinks as the stroke speed grows, so the efficiency rises with roughness and speed; "
              "the end stops (in E_mech, not in E_elec) lower it on rough roads and over the bump.")
     # figure: sine and road stretch

@@ -62,7 +62,8 @@ def run(args, out):
     R_bus = bd["R_s"] + bd["R_0"]
     sec = Section(NAME, TITLE, "python -m harness fig19" + (" --quick" if args.quick else ""),
                   f"SpEhsa motorcycle set, load_mode 2 (bridge, V_f {p['V_f']:g} V), stroke {STROKE:g} m "
-                  f"(end stops out of the way: the paper's 40 mm sine spans 80 mm), sine {AMPLITUDE * 1e3:g} mm "
+                  f"(end stops out of the way: the paper's {AMPLITUDE * 1e3:g} mm sine spans "
+                  f"{2 * AMPLITUDE * 1e3:g} mm), sine {AMPLITUDE * 1e3:g} mm "
                   f"at {FREQUENCY:g} Hz about x = {OFFSET * 1e3:g} mm; BatteryCircuit defaults ({ocv.CHEMISTRY}, "
                   f"Q_nom {bd['Q_nom']:g} A.h, C_bus {bd['C_bus']:g} F); Jacobi exchange, step {H * 1e3:g} ms")
 

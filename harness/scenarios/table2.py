@@ -29,6 +29,7 @@ from harness.errors import UserError
 from harness.experiments.bump import (BUMP_HEIGHT, BUMP_LENGTH, PAPER, SPEEDS, WHEEL_RADIUS, WINDOW,  # noqa: F401
                                       X_OBSTACLE, bump_run,
                                       enveloped_chord, system_wheelbase)
+from harness.motion import STROKE
 from harness.report import FAILED, Section
 from harness.tables import write_csv
 
@@ -72,7 +73,7 @@ def run(args, out):
             continue
         sec.add(f"{v:g} km/h: average power over 1 s", paper, r["P_avg"], "W",
                 note=f"point-contact tyres; stroke {r['x_min'] * 1e3:.1f}..{r['x_max'] * 1e3:.1f} mm "
-                     f"(40 mm stroke), {r['stop_hits']} stop hits, rear tyre off {r['airborne_rear'] * 1e3:.0f} ms, "
+                     f"({STROKE * 1e3:g} mm stroke), {r['stop_hits']} stop hits, rear tyre off {r['airborne_rear'] * 1e3:.0f} ms, "
                      f"efficiency {100 * r['E_window'] / r['E_mech_window']:.1f} %")
     for paper, v in zip(PAPER, SPEEDS):
         r = res[("rigid-wheel path", v)]
