@@ -70,6 +70,7 @@ class Problem:
         self.evals = 0
 
     def sims(self, value):
+        """The FMU runs of every record with the parameter at ``value`` (memoised)."""
         key = float(value)
         if key not in self.cache:
             p = dict(self.base)
