@@ -152,15 +152,15 @@ def _deselect(nodeids):
 
 
 # ------------------------------------------------------------------ control copy
-def failing_unmutated(nodeids, timeout):
-    """The tests among ``nodeids`` that fail on an unmutated copy (built here): they
-    killed nothing. One pytest run for all of them."""
+def failing_unmutated(nodeids, timeout, rebuild=True):
+    """The tests among ``nodeids`` that fail on an unmutated copy (built here unless
+    ``rebuild`` is False): they killed nothing. One pytest run for all of them."""
     nodeids = sorted(set(nodeids))
     if not nodeids:
         return set()
     with tempfile.TemporaryDirectory(prefix="spehsa_mutate_control_") as tmp:
         where = scratch_copy(Path(tmp) / "p")
-        err = build(where, timeout)
+        err = build(where, timeout) if rebuild else None
         if err:
             raise RuntimeError(f"unmutated copy: {err}")
         code, rows, tail = pytest(where, nodeids, timeout, "control")
@@ -170,20 +170,24 @@ def failing_unmutated(nodeids, timeout):
 
 
 # ------------------------------------------------------------------ one mutation
-def run_one(m, timeout, failing=(), keep=False):
+def run_one(m, timeout, failing=(), keep=False, tests=None, rebuild=True):
     """Apply, rebuild and test one mutation (``failing``: tests left out because they
-    fail without any mutation); returns a result dict."""
+    fail without any mutation; ``tests``: run these instead of the package's files;
+    ``rebuild`` False: keep the unmutated FMUs, for tests of the Python physics only);
+    returns a result dict."""
     t0 = time.perf_counter()
     res = {"name": m.name, "package": m.package, "path": m.path, "bug": m.bug, "killer": None, "detail": ""}
     tmp = tempfile.mkdtemp(prefix=f"spehsa_mutate_{m.name}_")
     try:
         where = scratch_copy(Path(tmp) / "p")
         m.apply(where)
-        err = build(where, timeout)
+        err = build(where, timeout) if rebuild else None
         if err:
             res.update(result=ERROR, detail=err)
             return res
         files, drop, pins = selection(m.package, failing)
+        if tests:
+            files, pins = list(tests), []
         code, rows, tail = pytest(where, ["-x"] + files + _deselect(drop), timeout, "physics")
         failed = [n for n, _, f in rows if f]
         res["tests_run"] = len(rows)
@@ -215,7 +219,7 @@ def run_one(m, timeout, failing=(), keep=False):
             shutil.rmtree(tmp, ignore_errors=True)
 
 
-def run_all(muts, jobs, timeout, keep, log, rounds=3):
+def run_all(muts, jobs, timeout, keep, log, rounds=3, tests=None, rebuild=True):
     """Every mutation, then the confirmation of their killers on an unmutated copy; a
     mutation whose killer fails unmutated runs again without it. Returns (results,
     tests failing without any mutation)."""
@@ -224,7 +228,7 @@ def run_all(muts, jobs, timeout, keep, log, rounds=3):
     todo = list(muts)
     for _ in range(rounds):
         with concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool:
-            futs = {pool.submit(run_one, m, timeout, failing, keep): m for m in todo}
+            futs = {pool.submit(run_one, m, timeout, failing, keep, tests, rebuild): m for m in todo}
             for fut in concurrent.futures.as_completed(futs):
                 r = results[futs[fut].name] = fut.result()
                 log(f"[{len(results)}/{len(muts)}] {r['name']}: {r['result']}"
@@ -232,7 +236,7 @@ def run_all(muts, jobs, timeout, keep, log, rounds=3):
                     + (f"\n    {r['detail']}" if r["detail"] else ""))
         killers = {r["killer"] for r in results.values() if r["result"] in (KILLED, PIN_ONLY) and r["killer"]}
         log(f"confirming {len(killers - failing)} killing tests on an unmutated copy ...")
-        bad = failing_unmutated(killers - failing, timeout)
+        bad = failing_unmutated(killers - failing, timeout, rebuild)
         if not bad:
             break
         log("failing without any mutation (left out, their mutations run again): " + ", ".join(sorted(bad)))
@@ -267,6 +271,10 @@ def make_parser():
                     help="run the mutations whose name contains NAME (repeatable)")
     ap.add_argument("--jobs", type=int, default=1, help="mutations run at a time (default 1)")
     ap.add_argument("--timeout", type=float, default=1800.0, help="seconds per build or pytest phase")
+    ap.add_argument("--tests", nargs="+", metavar="NODEID",
+                    help="run these tests instead of the package's files (does a new test kill it?)")
+    ap.add_argument("--no-build", action="store_true",
+                    help="do not rebuild the FMUs (for --tests that use the Python physics only)")
     ap.add_argument("--json", type=Path, help="also write the results to this JSON file")
     ap.add_argument("--keep", action="store_true", help="keep the scratch copies (their paths are in --json)")
     return ap
@@ -300,7 +308,8 @@ def main(argv=None):
         print(msg, flush=True)
 
     try:
-        results, failing = run_all(muts, args.jobs, args.timeout, args.keep, log)
+        results, failing = run_all(muts, args.jobs, args.timeout, args.keep, log, tests=args.tests,
+                                   rebuild=not args.no_build)
     except RuntimeError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

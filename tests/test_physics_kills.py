@@ -1,3 +1,38 @@
 """Physics facts that the mutation catalogue (mutation/catalogue.py) found unguarded:
 each test states a hand value, an analytic limit, an energy balance or an independent
 reference that one of the catalogue's bugs violates and no other test checked."""
+
+import pytest
+
+from fmu_src.sp_ehsa.friction import friction_affine
+
+# ------------------------------------------------------------------ friction law
+#: a point where viscous and Coulomb parts are both visible: f_vi eps = 2 % of T_cu
+T_CU, F_VI, OMEGA_EPS = 0.0327, 8e-4, 0.8
+
+
+def _tau(omega):
+    """Friction torque [N.m] through the regime's affine law, as the absorber books it."""
+    band = 1 if omega > OMEGA_EPS else (-1 if omega < -OMEGA_EPS else 0)
+    c, t0 = friction_affine(band, T_CU, F_VI, OMEGA_EPS)
+    return c * omega + t0
+
+
+@pytest.mark.parametrize("omega", [0.3, 0.8, 1.0, 5.0, 120.0])
+def test_friction_is_odd_in_the_shaft_speed(omega):
+    """Friction opposes the motion either way: tau(-omega) = -tau(omega), by hand
+    T_cu + f_vi omega above the band."""
+    assert _tau(-omega) == pytest.approx(-_tau(omega), rel=1e-12)
+    if omega > OMEGA_EPS:
+        assert _tau(omega) == pytest.approx(T_CU + F_VI * omega, rel=1e-12)
+
+
+def test_friction_is_continuous_at_the_band_edges():
+    """The regularised law is continuous where the linear band meets the Coulomb law:
+    (T_cu/omega_eps + f_vi) omega_eps = T_cu + f_vi omega_eps, from either side."""
+    edge = T_CU + F_VI * OMEGA_EPS
+    for sign in (1.0, -1.0):
+        inside = _tau(sign * OMEGA_EPS * (1.0 - 1e-12))
+        outside = _tau(sign * OMEGA_EPS * (1.0 + 1e-12))
+        assert inside == pytest.approx(sign * edge, rel=1e-9)
+        assert outside == pytest.approx(sign * edge, rel=1e-9)
