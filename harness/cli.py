@@ -43,7 +43,7 @@ def make_parser():
     b = sub.add_parser("build", help="build the FMUs into fmus/")
     b.add_argument("--model", action="append", help="build only this model (repeatable)")
     b.add_argument("--dest", type=Path, default=None, help="output directory (default: fmus/)")
-    sub.add_parser("docs", help="regenerate the README's variable and parameter tables")
+    sub.add_parser("docs", help="regenerate every FMU's variable and parameter tables (README, docs/)")
     r = sub.add_parser("reproduce", help="run every scenario and write results/report.md")
     _common(r)
     for name in scenarios.ORDER:
@@ -101,14 +101,20 @@ def main(argv=None):
                 kw["dest_dir"] = args.dest
             for path in build_all(**kw):
                 print(path)
+            from harness import native_build  # the C FMUs of the same models (docs/native.md)
+            for path in native_build.build_all(args.dest / "native" if args.dest else native_build.OUT,
+                                               [m for m in models if m in native_build.MODELS]):
+                print(path)
             if not args.dest:  # the system file embeds the FMUs: keep it in step
                 from harness import system
                 for path in system.write():
                     print(path)
             return 0
         if args.command == "docs":
-            from harness.docs import update_readme
-            print("README.md updated" if update_readme() else "README.md already up to date")
+            from harness.docs import ROOT, update_all
+            changed = update_all()
+            print("updated: " + ", ".join(str(p.relative_to(ROOT)) for p in changed) if changed
+                  else "docs tables already up to date")
             return 0
         if args.command == "reproduce":
             t0 = time.perf_counter()

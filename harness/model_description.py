@@ -51,6 +51,7 @@ import uuid
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
+from fmu_src.fmi.table import declaration_order
 from fmu_src.fmi.units import DISPLAY_UNITS, UNITS
 
 #: the GUID / instantiationToken written until ``stamp_guid`` replaces it
@@ -122,9 +123,12 @@ def variables(slave_cls):
         _check(model, var)
         out.append(var)
 
-    for p in slave_cls.TABLE:
-        add(p, "parameter", "fixed", p.value, None)
-    for v in slave_cls.VARIABLES:
+    params = {p.name for p in slave_cls.TABLE}
+    # value-reference order: the slave's append-only declaration order
+    for v in declaration_order(slave_cls.TABLE, slave_cls.VARIABLES):
+        if v.name in params:
+            add(v, "parameter", "fixed", v.value, None)
+            continue
         moving = "continuous" if v.kind == "real" else "discrete"
         if v.causality == "input":
             add(v, "input", moving, v.start, None)
