@@ -71,6 +71,10 @@ class Mutation:
 SLAVE_PACKAGE = {"SpEhsa": "sp_ehsa", "BatteryCircuit": "battery", "Motorcycle4Dof": "vehicle",
                  "RoadProfile": "road"}
 
+#: physics package -> the FMUs that ship it (what a mutation of it must rebuild)
+MODELS = {"sp_ehsa": ("SpEhsa",), "battery": ("BatteryCircuit",), "vehicle": ("Motorcycle4Dof",),
+          "road": ("RoadProfile",), "numerics": ("SpEhsa", "Motorcycle4Dof")}
+
 #: each list cheapest file first (a killed mutation stops at its first failure)
 _SPEHSA = ["test_spehsa_contract.py", "test_sp_ehsa_physics.py", "test_physics_kills.py",
            "test_energy_books.py", "test_reference_spehsa.py", "test_fmi.py", "test_harness.py",

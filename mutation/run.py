@@ -121,10 +121,13 @@ def pytest(where, args, timeout, tag):
     return r.returncode, read_junit(report), tail
 
 
-def build(where, timeout):
-    """Rebuild the FMUs (and systems/) of the scratch copy; returns an error text or None."""
+def build(where, timeout, models=None):
+    """Rebuild the FMUs (only ``models`` if given; the build is reproducible, so the
+    others are those committed) and systems/ of the scratch copy; returns an error
+    text or None."""
+    extra = [a for m in (models or ()) for a in ("--model", m)]
     try:
-        r = subprocess.run([sys.executable, "-m", "harness", "build"], cwd=where, env=_env(where),
+        r = subprocess.run([sys.executable, "-m", "harness", "build"] + extra, cwd=where, env=_env(where),
                            capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         return f"build timed out after {timeout} s"
@@ -181,7 +184,7 @@ def run_one(m, timeout, failing=(), keep=False, tests=None, rebuild=True):
     try:
         where = scratch_copy(Path(tmp) / "p")
         m.apply(where)
-        err = build(where, timeout) if rebuild else None
+        err = build(where, timeout, catalogue.MODELS[m.package]) if rebuild else None
         if err:
             res.update(result=ERROR, detail=err)
             return res

@@ -42,6 +42,13 @@ def test_selected_pinned_and_stale_tests_exist():
         assert f"def {func}(" in (ROOT / path).read_text(), nodeid
 
 
+def test_each_package_rebuilds_the_fmus_that_ship_it():
+    """catalogue.MODELS agrees with the build's own list of what each FMU ships."""
+    from harness.build import MODELS as BUILD
+    for package, models in catalogue.MODELS.items():
+        assert set(models) == {m for m, pkgs in BUILD.items() if package in pkgs}, package
+
+
 def _copy(tmp_path):
     return run.scratch_copy(tmp_path / "p", ROOT)
 
