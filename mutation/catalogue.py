@@ -71,6 +71,10 @@ class Mutation:
 SLAVE_PACKAGE = {"SpEhsa": "sp_ehsa", "BatteryCircuit": "battery", "Motorcycle4Dof": "vehicle",
                  "RoadProfile": "road"}
 
+#: physics package -> the FMUs that ship it (what a mutation of it must rebuild)
+MODELS = {"sp_ehsa": ("SpEhsa",), "battery": ("BatteryCircuit",), "vehicle": ("Motorcycle4Dof",),
+          "road": ("RoadProfile",), "numerics": ("SpEhsa", "Motorcycle4Dof")}
+
 #: each list cheapest file first (a killed mutation stops at its first failure)
 _SPEHSA = ["test_spehsa_contract.py", "test_sp_ehsa_physics.py", "test_physics_kills.py",
            "test_energy_books.py", "test_reference_spehsa.py", "test_fmi.py", "test_harness.py",
@@ -342,8 +346,8 @@ CATALOGUE = (
       "math.log2(norm / 5.4)",
       "scaling and squaring to Higham's theta_13 = 5.4 with a (6,6) Pade approximant"),
     M("numerics-expm-squaring-off-by-one", "fmu_src/numerics/linalg.py",
-      "    for _ in range(s):\n        e = matmul(e, e)",
-      "    for _ in range(s - 1):\n        e = matmul(e, e)",
+      "    for _ in range(s):\n        e = _lin(1.0, matmul(e, e), 2.0, e)",
+      "    for _ in range(s - 1):\n        e = _lin(1.0, matmul(e, e), 2.0, e)",
       "one squaring too few: exp(A/2) for every scaled matrix"),
 )
 del M
