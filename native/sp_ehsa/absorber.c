@@ -1,0 +1,673 @@
+/* The SP-EHSA absorber: fmu_src/sp_ehsa/absorber.py in C, operation for operation.
+ *
+ * How the mirroring holds to the last bit:
+ *   - every expression keeps the Python's operands, order and association (Python
+ *     evaluates a * b * c as (a * b) * c and a + b + c as (a + b) + c, as C does);
+ *     build with -ffp-contract=off so that no a * b + c is fused, never -ffast-math;
+ *   - branches compare the same values with the same operators, so every regime
+ *     change, halving and message happens where the Python's does;
+ *   - Python's x ** 2 is libm's pow(|x|, 2.0) (py_square, pymath.h), max/min keep
+ *     the first argument unless the second is strictly greater/smaller, sum() adds
+ *     from 0.0 left to right (CPython 3.11, the project's interpreter);
+ *   - an int times a float in the Python (band * T_cu, -cond / L_i, bz * hb) is the
+ *     int converted to double first, as written here;
+ *   - the Python's update cache (a dict per step length, of dicts per regime code)
+ *     holds pure functions of the key; here one hash table keyed by (h, R_load in
+ *     load_mode 1, code), filled on first use from the same expressions, so the
+ *     values are the ones Python computes whatever either cache holds.
+ *
+ * Where the Python misbehaves (reported, not fixed there; the glue refuses what it
+ * can first, and absorber_step returns -1 with the state untouched for the rest):
+ *   - Absorber.step divides by h (h = 0: ZeroDivisionError) and takes
+ *     n = int(math.ceil(h / h_max - 1e-9)) substeps: h_max = 1e-300 passes the range
+ *     check (0, 1] and a 1 ms step then overflows (OverflowError) or, for h_max
+ *     merely tiny (1e-12), loops for hours; refused above ABSORBER_MAX_SUBSTEPS;
+ *   - linalg.expm raises OverflowError when the regime matrix has an infinite norm
+ *     (L_i = 1e-300 H passes its range check (0, 1]; R / L_i overflows), and an update
+ *     of non-finite entries would make the state NaN silently: both refused.
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "absorber.h"
+#include "endstop.h"
+#include "friction.h"
+#include "linalg.h"
+#include "pymath.h"
+
+/* ------------------------------------------------------------------ helpers */
+
+/* The warning texts of one step (the Python's list msgs): joined by '\n' into the
+ * caller's buffer as long as they fit whole; every text is counted. */
+typedef struct {
+    char *buf;
+    size_t size;
+    size_t len;
+    int count;
+    int full;           /* a text has been left out */
+} StepLog;
+
+static void log_text(StepLog *log, const char *fmt, ...) {
+    char text[ABSORBER_MSG_MAX];
+    va_list ap;
+    int n;
+    size_t need;
+    log->count++;
+    va_start(ap, fmt);
+    n = vsnprintf(text, sizeof text, fmt, ap);
+    va_end(ap);
+    if (n < 0 || log->full || log->buf == NULL || log->size == 0) {
+        return;
+    }
+    need = (size_t)n + (log->len > 0 ? 1 : 0);
+    if ((size_t)n >= sizeof text || log->len + need >= log->size) {
+        log->full = 1;      /* does not fit whole: left out, counted */
+        return;
+    }
+    if (log->len > 0) {
+        log->buf[log->len++] = '\n';
+    }
+    memcpy(log->buf + log->len, text, (size_t)n + 1);
+    log->len += (size_t)n;
+}
+
+/* the regime tuple (pol, band, fwd, cond, bz) of Absorber.regime and decode */
+typedef struct {
+    int pol, band, fwd, cond, bz;
+} RegimeKey;
+
+/* ------------------------------------------------------------------ set-up */
+
+/* Absorber._derive */
+static void derive(Absorber *a) {
+    const SpEhsaParams *p = &a->p;
+    int em = p->efficiency_model;
+    int fwd;
+    a->G = drivetrain_gear_ratio(p->r_pp, p->k_ec, p->k_mul);
+    a->M0 = drivetrain_reflected_mass(p, drivetrain_unit_factors());
+    a->mode = p->load_mode;
+    for (fwd = 1; fwd >= 0; fwd--) {
+        StageFactors f = drivetrain_stage_factors(p, fwd, em);
+        a->M[fwd] = drivetrain_reflected_mass(p, f);
+        a->B[fwd] = drivetrain_torque_gain(p, f);
+    }
+    a->use_direction = em == 1;
+    a->hb = 0.5 * p->backlash;
+    a->eps = p->omega_eps;
+    a->Vd = 2.0 * p->V_f;
+    a->kc = p->k_c;
+    a->cc = p->c_c;
+    a->KgG = p->K_gen * a->G;
+    a->stroke = p->stroke;
+    a->h_max = p->h_max;
+    a->Ri = p->R_i;
+    a->dK = p->K_i - p->K_gen;
+    a->has_fric = p->T_cu != 0.0 || p->f_vi != 0.0;
+    a->output_mode = p->output_mode;
+    a->Ki = p->K_i;
+}
+
+void absorber_cache_clear(Absorber *a) {
+    memset(&a->cache.key, 0, sizeof a->cache.key);
+    a->cache.used = 0;
+}
+
+void absorber_init(Absorber *a, const SpEhsaParams *p) {
+    memset(a, 0, sizeof *a);
+    a->p = *p;
+    derive(a);
+    absorber_cache_clear(a);
+    absorber_start(a, 0.0, 0.0, 5.0, 0.0);
+}
+
+/* ---------------------------------------------------------------- regimes */
+
+/* Absorber.regime: the key as a tuple (used by start and terminal_voltage) */
+static RegimeKey regime(const Absorber *a, double d, double u, double i, double v, double v_bus) {
+    RegimeKey k;
+    double w = a->G * u;
+    double eps = a->eps;
+    double hb = a->hb;
+    double fb;
+    k.band = w > eps ? 1 : (w < -eps ? -1 : 0);
+    k.pol = a->mode == 0 ? (u >= 0.0 ? 1 : -1) : 1;
+    if (hb == 0.0) {
+        k.bz = 1;
+        fb = a->kc * d + a->cc * (v - u);
+    } else {
+        k.bz = d > hb ? 1 : (d < -hb ? -1 : 0);
+        fb = k.bz ? a->kc * (d - (double)k.bz * hb) + a->cc * (v - u) : 0.0;
+    }
+    k.fwd = a->use_direction ? fb * u >= 0.0 : 1;
+    if (a->mode == 2) {
+        if (i > 0.0) {
+            k.cond = 1;
+        } else if (i < 0.0) {
+            k.cond = -1;
+        } else {
+            double emf = a->KgG * u;
+            double th = v_bus + a->Vd;
+            k.cond = emf > th ? 1 : (emf < -th ? -1 : 0);
+        }
+    } else {
+        k.cond = 1;
+    }
+    return k;
+}
+
+/* Absorber._make_code's closure: the regime as pol + 2 (band+1) + 6 fwd
+ * + 12 (cond+1) + 36 (bz+1), computed as the closure does (the hot path) */
+static int regime_code(const Absorber *a, double d, double u, double i, double v, double v_bus) {
+    double w = a->G * u;
+    double eps = a->eps, hb = a->hb;
+    double fb;
+    int c = w > eps ? 4 : (w < -eps ? 0 : 2);
+    if (u >= 0.0 || a->mode != 0) {
+        c += 1;
+    }
+    if (hb == 0.0) {
+        c += 72;
+        fb = a->kc * d + a->cc * (v - u);
+    } else if (d > hb) {
+        c += 72;
+        fb = a->kc * (d - hb) + a->cc * (v - u);
+    } else if (d < -hb) {
+        fb = a->kc * (d + hb) + a->cc * (v - u);
+    } else {
+        c += 36;
+        fb = 0.0;
+    }
+    if (fb * u >= 0.0 || !a->use_direction) {
+        c += 6;
+    }
+    if (a->mode == 2) {
+        if (i > 0.0) {
+            c += 24;
+        } else if (i == 0.0) {
+            double emf = a->KgG * u;
+            double th = v_bus + a->Vd;
+            c += emf > th ? 24 : (emf < -th ? 0 : 12);
+        }
+    } else {
+        c += 24;
+    }
+    return c;
+}
+
+/* Absorber.decode */
+static RegimeKey decode(int code) {
+    RegimeKey k;
+    k.pol = code % 2 ? 1 : -1;
+    k.band = (code / 2) % 3 - 1;
+    k.fwd = (code / 6) % 2;
+    k.cond = (code / 12) % 3 - 1;
+    k.bz = code / 36 - 1;
+    return k;
+}
+
+/* Absorber._resistance */
+static double resistance(const Absorber *a, RegimeKey key, double R_load) {
+    const SpEhsaParams *p = &a->p;
+    if (a->mode == 0) {
+        return p->R_i + (key.pol > 0 ? p->R_comp : p->R_ext);
+    }
+    if (a->mode == 1) {
+        return p->R_i + R_load;
+    }
+    return p->R_i;
+}
+
+/* Absorber._quasi_static_current */
+static double quasi_static_current(const Absorber *a, RegimeKey key, double u, double R_load, double v_bus) {
+    const SpEhsaParams *p = &a->p;
+    double emf = p->K_gen * a->G * u;
+    int cond = key.cond;
+    double R = resistance(a, key, R_load);
+    if (a->mode == 2) {
+        return cond ? (double)cond * py_max(0.0, fabs(emf) - (v_bus + a->Vd)) / R : 0.0;
+    }
+    return emf / R;
+}
+
+/* Absorber.start */
+void absorber_start(Absorber *a, double x, double v, double R_load, double v_bus) {
+    AbsorberState *s = &a->s;
+    RegimeKey key;
+    int k;
+    s->t = 0.0;
+    s->d = 0.0;
+    s->u = v;
+    s->i = 0.0;
+    key = regime(a, 0.0, v, 0.0, v, v_bus);
+    s->i = quasi_static_current(a, key, v, R_load, v_bus);
+    s->x = x;
+    s->v = v;
+    s->R_load = R_load;
+    s->v_bus = v_bus;
+    s->Voff = v_bus + a->Vd;
+    s->steps = 0;
+    s->F_mean = 0.0;
+    s->has_F_mean_prev = 0;
+    s->F_mean_prev = 0.0;
+    s->F_end = s->F_belt = s->F_stop = s->F_out = 0.0;
+    for (k = 0; k < N_TERMS; k++) {
+        s->E[k] = 0.0;
+    }
+    s->E_stored0 = absorber_stored_energy(a);
+    s->P_mech = 0.0;
+    s->P_elec = 0.0;
+    s->P_elec_inst = 0.0;
+    s->outside = x < 0.0 || x > a->p.stroke;
+    s->stop_hits = 0;
+}
+
+/* ---------------------------------------------------------------- update */
+
+/* Absorber.system: (A, Bw) of s' = A s + Bw w, s = (d, u, i), w = (v, 1, V_off) */
+static void system_matrices(const Absorber *a, RegimeKey key, double R_load, double A[3][3], double Bw[3][3]) {
+    const SpEhsaParams *p = &a->p;
+    double M = a->M[key.fwd], B = a->B[key.fwd], G = a->G;
+    double k = key.bz ? p->k_c : 0.0;
+    double c = key.bz ? p->c_c : 0.0;
+    double delta = (double)key.bz * a->hb;
+    double cf, t0, L, R;
+    int r, col;
+    friction_affine(key.band, p->T_cu, p->f_vi, a->eps, &cf, &t0);
+    L = p->L_i;
+    R = resistance(a, key, R_load);
+    A[0][0] = 0.0;
+    A[0][1] = -1.0;
+    A[0][2] = 0.0;
+    A[1][0] = k / M;
+    A[1][1] = -(c + B * cf * G) / M;
+    A[1][2] = -B * p->K_i / M;
+    A[2][0] = 0.0;
+    A[2][1] = p->K_gen * G / L;
+    A[2][2] = -R / L;
+    for (r = 0; r < 3; r++) {
+        for (col = 0; col < 3; col++) {
+            Bw[r][col] = 0.0;
+        }
+    }
+    Bw[0][0] = 1.0;
+    Bw[1][0] = c / M;
+    Bw[1][1] = (-k * delta - B * t0) / M;
+    if (a->mode == 2) {
+        if (key.cond == 0) {
+            A[2][0] = A[2][1] = A[2][2] = 0.0;    /* the bridge blocks: i stays 0 */
+        } else {
+            Bw[2][2] = (double)(-key.cond) / L;
+        }
+    }
+}
+
+/* Absorber._update uncached: the exact update of one regime over h from the
+ * exponential of the augmented 12 x 12 matrix [[A h, Bw h, 0], [0, 0, I h], [0, 0, 0]]
+ * of z = (d, u, i, v, 1, V_off): its first three rows of the upper-left block are
+ * the next state, its upper-right block psi the integrals over the piece, of which
+ * the impulse row k (psi_d - delta psi_1) + c (psi_v - psi_u) is formed; then the
+ * energy coefficients premultiplied as the booking would. Returns -1 where expm
+ * fails or the update is not finite (see the file head). */
+static int make_update(const Absorber *a, int code, double R_load, double h, AbsorberUpdate *up) {
+    enum { n = 6 };
+    RegimeKey key = decode(code);
+    double A[3][3], Bw[3][3];
+    LinalgMat big, E;
+    double k, c, delta, hh, R;
+    int r, col, j;
+    system_matrices(a, key, R_load, A, Bw);
+    memset(&big, 0, sizeof big);
+    for (r = 0; r < 3; r++) {
+        for (col = 0; col < 3; col++) {
+            big.m[r][col] = A[r][col] * h;
+            big.m[r][3 + col] = Bw[r][col] * h;
+        }
+    }
+    for (r = 0; r < n; r++) {
+        big.m[r][n + r] = h;
+    }
+    if (linalg_expm(2 * n, &big, &E) != 0) {
+        return -1;
+    }
+    for (r = 0; r < 3; r++) {
+        for (j = 0; j < n; j++) {
+            up->P[r][j] = E.m[r][j];
+        }
+    }
+    k = key.bz ? a->p.k_c : 0.0;
+    c = key.bz ? a->p.c_c : 0.0;
+    delta = (double)key.bz * a->hb;
+    /* psi[r][j] = E[r][n + j] */
+    for (j = 0; j < n; j++) {
+        up->imp[j] = k * (E.m[0][n + j] - delta * E.m[4][n + j]) + c * (E.m[3][n + j] - E.m[1][n + j]);
+    }
+    friction_affine(key.band, a->p.T_cu, a->p.f_vi, a->eps, &up->cf, &up->t0);
+    hh = 0.5 * h;
+    R = resistance(a, key, R_load);
+    up->hdM = (a->M[key.fwd] - a->M0) * 0.5;
+    up->dfhh = (a->B[key.fwd] / a->G - 1.0) * hh;
+    up->R = R;
+    up->cond = key.cond;
+    up->contact = key.bz != 0;
+    up->RmRi = R - a->Ri;
+    up->cchh = a->cc * hh;
+    up->hh = hh;
+    for (r = 0; r < 3; r++) {
+        for (j = 0; j < n; j++) {
+            if (!isfinite(up->P[r][j])) {
+                return -1;
+            }
+        }
+    }
+    for (j = 0; j < n; j++) {
+        if (!isfinite(up->imp[j])) {
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* hash of (h, R_load, code) over the bits of the doubles */
+static unsigned cache_hash(double h, double R, int code) {
+    uint64_t bh, bR, z;
+    memcpy(&bh, &h, sizeof bh);
+    memcpy(&bR, &R, sizeof bR);
+    z = bh * UINT64_C(0x9E3779B97F4A7C15) ^ (bR + (uint64_t)code) * UINT64_C(0xC2B2AE3D27D4EB4F);
+    z ^= z >> 29;
+    return (unsigned)(z % ABSORBER_CACHE_SIZE);
+}
+
+/* Absorber._table + tab.get(code) / tab[code] = _update(...): the update of regime
+ * code over h (R_load keyed in load_mode 1 only), computed on first use. Python
+ * keys equal floats alike; here equal bits (a different bit pattern of an equal
+ * value only computes the same entry again). NULL where make_update fails. */
+static const AbsorberUpdate *lookup(Absorber *a, int code, double R_load, double h) {
+    AbsorberCache *k = &a->cache;
+    double Rk = a->mode == 1 ? R_load : 0.0;
+    unsigned j = cache_hash(h, Rk, code);
+    for (;;) {
+        AbsorberCacheKey *e = &k->key[j];
+        if (e->code == 0) {
+            break;
+        }
+        if (e->code == code + 1 && e->h == h && e->R_load == Rk) {
+            return &k->upd[j];
+        }
+        j = (j + 1) % ABSORBER_CACHE_SIZE;
+    }
+    if (4 * (k->used + 1) > 3 * ABSORBER_CACHE_SIZE) {   /* full: empty it, as the Python at CACHE_LIMIT */
+        absorber_cache_clear(a);
+        j = cache_hash(h, Rk, code);
+    }
+    if (make_update(a, code, R_load, h, &k->upd[j]) != 0) {
+        return NULL;
+    }
+    k->key[j].h = h;
+    k->key[j].R_load = Rk;
+    k->key[j].code = code + 1;
+    k->used++;
+    return &k->upd[j];
+}
+
+/* ------------------------------------------------------------------ stepping */
+
+/* Absorber._advance: advance the internal state over h; where the end of the piece
+ * is in another regime, halve it (to MAX_DEPTH) and advance the halves instead; book
+ * the energy of the accepted piece. *impulse is the Python's self._impulse. Returns
+ * -1 where an update cannot be formed. */
+static int advance(Absorber *a, double h, int depth, double *impulse) {
+    AbsorberState *s = &a->s;
+    double v = s->v;
+    double d = s->d, u = s->u, i = s->i;
+    int code = regime_code(a, d, u, i, v, s->v_bus);
+    const AbsorberUpdate *up = lookup(a, code, s->R_load, h);
+    const double *P0, *P1, *P2, *imp;
+    double k0, k1, k2, ki, d1, u1, i1, G, w0, w1, tf0, tf1, Ki, ii, hh;
+    int mode2 = a->mode == 2;
+    if (up == NULL) {
+        return -1;
+    }
+    P0 = up->P[0];
+    P1 = up->P[1];
+    P2 = up->P[2];
+    imp = up->imp;
+    hh = up->hh;
+    if (mode2) {        /* only the bridge has a voltage input (V_off) */
+        double z5 = s->Voff;
+        k0 = P0[4] + P0[5] * z5;
+        k1 = P1[4] + P1[5] * z5;
+        k2 = P2[4] + P2[5] * z5;
+        ki = imp[4] + imp[5] * z5;
+    } else {
+        k0 = P0[4];
+        k1 = P1[4];
+        k2 = P2[4];
+        ki = imp[4];
+    }
+    d1 = P0[0] * d + P0[1] * u + P0[2] * i + P0[3] * v + k0;
+    u1 = P1[0] * d + P1[1] * u + P1[2] * i + P1[3] * v + k1;
+    i1 = P2[0] * d + P2[1] * u + P2[2] * i + P2[3] * v + k2;
+    if (mode2 && up->cond && i1 * (double)up->cond < 0.0) {
+        i1 = 0.0;       /* the conducting diode pair blocks as its current reaches zero */
+    }
+    if (depth < ABSORBER_MAX_DEPTH && regime_code(a, d1, u1, i1, v, s->v_bus) != code) {
+        if (advance(a, 0.5 * h, depth + 1, impulse) != 0) {
+            return -1;
+        }
+        return advance(a, 0.5 * h, depth + 1, impulse);
+    }
+    *impulse += imp[0] * d + imp[1] * u + imp[2] * i + imp[3] * v + ki;
+    s->d = d1;
+    s->u = u1;
+    s->i = i1;
+    /* energy of the piece */
+    G = a->G;
+    w0 = G * u;
+    w1 = G * u1;
+    tf0 = up->cf * w0 + up->t0;
+    tf1 = up->cf * w1 + up->t0;
+    if (a->has_fric) {
+        s->E[TERM_fric] += hh * (tf0 * w0 + tf1 * w1);
+    }
+    Ki = a->Ki;
+    s->E[TERM_gear] += up->hdM * (u1 * u1 - u * u) + up->dfhh * ((Ki * i + tf0) * w0 + (Ki * i1 + tf1) * w1);
+    if (a->dK != 0.0) {
+        s->E[TERM_machine] += a->dK * hh * (w0 * i + w1 * i1);
+    }
+    ii = hh * (i * i + i1 * i1);
+    if (mode2) {
+        double ai = hh * (fabs(i) + fabs(i1));
+        s->E[TERM_copper] += up->R * ii;
+        s->E[TERM_diode] += a->Vd * ai;
+        s->E[TERM_elec] += s->v_bus * ai;
+        s->P_elec_inst = s->v_bus * fabs(i1);
+    } else {
+        s->E[TERM_copper] += a->Ri * ii;
+        s->E[TERM_elec] += up->RmRi * ii;
+        s->P_elec_inst = up->RmRi * i1 * i1;
+    }
+    if (up->contact) {
+        double s0 = v - u, s1 = v - u1;
+        s->E[TERM_belt] += up->cchh * (s0 * s0 + s1 * s1);
+    }
+    return 0;
+}
+
+/* Absorber.belt_force */
+static double belt_force(const Absorber *a, double d, double u, double v) {
+    const SpEhsaParams *p = &a->p;
+    double hb = a->hb;
+    if (d > hb || hb == 0.0) {
+        return p->k_c * (d - hb) + p->c_c * (v - u);
+    }
+    if (d < -hb) {
+        return p->k_c * (d + hb) + p->c_c * (v - u);
+    }
+    return 0.0;
+}
+
+/* Absorber._stop_events: count an excursion out of the stroke and say so once */
+static void stop_events(Absorber *a, StepLog *log, double x0, double x1) {
+    AbsorberState *s = &a->s;
+    double stroke = a->p.stroke;
+    int out = x1 < 0.0 || x1 > stroke || x0 < 0.0 || x0 > stroke;
+    if (out && !s->outside) {
+        const char *side;
+        s->stop_hits += 1;
+        side = py_max(x0, x1) > stroke ? "full compression (x > stroke)" : "full extension (x < 0)";
+        log_text(log, "stroke left at t = %.6g s towards %s: x = %.6g m, stroke = %g m; the end stop"
+                 " takes the load", py_fmt(s->t), side, py_fmt(x1), py_fmt(stroke));
+    }
+    s->outside = x1 < 0.0 || x1 > stroke;
+}
+
+/* Absorber.step */
+int absorber_step(Absorber *a, double x, double v, double R_load, double v_bus, double h,
+                  char *msg, size_t msg_size) {
+    AbsorberState *s = &a->s;
+    AbsorberState saved;
+    StepLog log;
+    double x0, vc, e_mech0, e_elec0, impulse, hm, x1, stroke, imp_stop, f_stop_end, prev, f_mean, fb;
+    double n_real = 1.0;
+    int has_prev, om;
+
+    log.buf = msg;
+    log.size = msg_size;
+    log.len = 0;
+    log.count = 0;
+    log.full = 0;
+    if (msg != NULL && msg_size > 0) {
+        msg[0] = '\0';
+    }
+    hm = a->h_max;
+    if (h > hm) {
+        n_real = ceil(h / hm - 1e-9);
+    }
+    if (!(h > 0.0 && isfinite(h)) || !(n_real <= ABSORBER_MAX_SUBSTEPS)) {
+        log_text(&log, "step h = %g s refused by the absorber: it must be finite, > 0 and need at most"
+                 " %g substeps of h_max = %g s", py_fmt(h), ABSORBER_MAX_SUBSTEPS, py_fmt(hm));
+        return -1;
+    }
+    saved = *s;
+    x0 = s->x;          /* the previous hold's end point x_end */
+    vc = v + (x - x0) / h;
+    s->v = vc;
+    s->R_load = R_load;
+    s->v_bus = v_bus;
+    s->Voff = v_bus + a->Vd;
+    e_mech0 = s->E[TERM_mech];
+    e_elec0 = s->E[TERM_elec];
+    impulse = 0.0;
+    if (h <= hm) {
+        if (advance(a, h, 0, &impulse) != 0) {
+            goto failed;
+        }
+    } else {
+        long n = n_real < 1.0 ? 1 : (long)n_real, j;
+        double hs = h / (double)n;
+        for (j = 0; j < n; j++) {
+            if (advance(a, hs, 0, &impulse) != 0) {
+                goto failed;
+            }
+        }
+    }
+    x1 = x + v * h;     /* = x0 + vc h up to rounding; the hold's end is the contract */
+    stroke = a->stroke;
+    /* the end stops follow the clamp's path x0 + vc t, as the belt does */
+    if (0.0 <= x0 && x0 <= stroke && 0.0 <= x1 && x1 <= stroke) {
+        imp_stop = f_stop_end = 0.0;
+    } else {
+        double loss_stop;
+        endstop_step(x0, vc, h, stroke, a->p.k_stop, a->p.c_stop, &imp_stop, &loss_stop, &f_stop_end);
+        s->E[TERM_stop] += loss_stop;
+    }
+    s->E[TERM_mech] += vc * (impulse + imp_stop);
+    has_prev = s->steps != 0;
+    prev = has_prev ? s->F_mean : 0.0;
+    s->has_F_mean_prev = has_prev;
+    s->F_mean_prev = prev;
+    f_mean = s->F_mean = (impulse + imp_stop) / h;
+    s->steps += 1;
+    fb = a->hb == 0.0 ? a->kc * s->d + a->cc * (vc - s->u) : belt_force(a, s->d, s->u, vc);
+    s->F_belt = fb;
+    s->F_end = fb + f_stop_end;
+    s->F_stop = f_stop_end;
+    om = a->output_mode;
+    if (om == 1 || (om == 2 && !has_prev)) {
+        s->F_out = f_mean;
+    } else if (om == 2) {
+        s->F_out = 2.0 * f_mean - prev;
+    } else {
+        s->F_out = s->F_end;
+    }
+    s->t += h;
+    s->x = x1;
+    s->P_mech = (s->E[TERM_mech] - e_mech0) / h;
+    s->P_elec = (s->E[TERM_elec] - e_elec0) / h;
+    if (s->outside || !(0.0 <= x1 && x1 <= stroke && 0.0 <= x0 && x0 <= stroke)) {
+        stop_events(a, &log, x0, x1);
+    }
+    return log.count;
+
+failed:
+    *s = saved;
+    log.count = 0;
+    log.len = 0;
+    log.full = 0;
+    if (msg != NULL && msg_size > 0) {
+        msg[0] = '\0';
+    }
+    log_text(&log, "step h = %g s refused by the absorber: a regime's update matrix is not finite"
+             " (check L_i, h_max and R_load against the other parameters)", py_fmt(h));
+    return -1;
+}
+
+/* ------------------------------------------------------------------ outputs */
+
+/* Absorber.stored_energy: 0.5 M0 u**2 + 0.5 k_c de de + 0.5 L_i i**2 + end stops */
+double absorber_stored_energy(const Absorber *a) {
+    const SpEhsaParams *p = &a->p;
+    const AbsorberState *s = &a->s;
+    double d = s->d, hb = a->hb;
+    double de = d > hb ? d - hb : (d < -hb ? d + hb : 0.0);
+    return 0.5 * a->M0 * py_square(s->u) + 0.5 * p->k_c * de * de + 0.5 * p->L_i * py_square(s->i)
+           + endstop_energy(s->x, p->stroke, p->k_stop);
+}
+
+/* Absorber.loss_energy: sum over LOSS_TERMS (3.11 sum: from 0.0, left to right) */
+double absorber_loss_energy(const Absorber *a) {
+    const double *E = a->s.E;
+    return 0.0 + E[TERM_gear] + E[TERM_fric] + E[TERM_machine] + E[TERM_copper] + E[TERM_diode]
+           + E[TERM_belt] + E[TERM_stop];
+}
+
+/* Absorber.force_output */
+double absorber_force_output(const Absorber *a, int output_mode) {
+    const AbsorberState *s = &a->s;
+    if (output_mode == 0) {
+        return s->F_end;
+    }
+    if (output_mode == 2 && s->has_F_mean_prev) {
+        return 2.0 * s->F_mean - s->F_mean_prev;
+    }
+    return s->F_mean;
+}
+
+/* Absorber.terminal_voltage */
+double absorber_terminal_voltage(const Absorber *a) {
+    const SpEhsaParams *p = &a->p;
+    const AbsorberState *s = &a->s;
+    double emf = p->K_gen * a->G * s->u;
+    RegimeKey key;
+    if (a->mode == 2) {
+        if (s->i == 0.0) {
+            return emf;
+        }
+        return copysign(s->v_bus + a->Vd, s->i);
+    }
+    key = regime(a, s->d, s->u, s->i, s->v, 0.0);
+    return (resistance(a, key, s->R_load) - p->R_i) * s->i;
+}
