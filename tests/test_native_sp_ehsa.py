@@ -26,7 +26,7 @@ import pytest
 from fmu_src.numerics import linalg
 from fmu_src.sp_ehsa import drivetrain, endstop, friction, generator
 from fmu_src.sp_ehsa.absorber import ENERGY_TERMS, Absorber, absorber_state_names
-from fmu_src.sp_ehsa.params import DEFAULTS, PROTOTYPE, TABLE
+from fmu_src.sp_ehsa.params import BY_NAME, DEFAULTS, PROTOTYPE, TABLE
 
 from conftest import ROOT
 
@@ -95,11 +95,11 @@ def _probe_source():
               "void probe_save(const Absorber *a, AbsorberState *to) { *to = a->s; }",
               "void probe_restore(Absorber *a, const AbsorberState *from) { a->s = *from; }",
               "void probe_set_ui(Absorber *a, double u, double i, double x) { a->s.u = u; a->s.i = i; a->s.x = x; }",
-              "int probe_cache_used(const Absorber *a) { return a->cache.used; }",
-              "int probe_expm(int n, const double *in, double *out) {",
+              "int probe_cache_used(const Absorber *a) { return a->cache.n_entries; }",
+              "int probe_expm(int n, const double *in, double *out, int minus_identity) {",
               "    LinalgMat A = {{{0.0}}}, E; int r, c, rc;",
               "    for (r = 0; r < n; r++) for (c = 0; c < n; c++) A.m[r][c] = in[r * n + c];",
-              "    rc = linalg_expm(n, &A, &E);",
+              "    rc = minus_identity ? linalg_expm_minus_identity(n, &A, &E) : linalg_expm(n, &A, &E);",
               "    for (r = 0; r < n; r++) for (c = 0; c < n; c++) out[r * n + c] = E.m[r][c];",
               "    return rc;", "}",
               "void probe_endstop(double x0, double v, double h, double stroke, double k, double c, double *out) {",
@@ -164,7 +164,7 @@ def build(cc, d):
             ("probe_state", None, [vp, pd]), ("probe_derived", None, [vp, pd]),
             ("probe_save", None, [vp, vp]), ("probe_restore", None, [vp, vp]),
             ("probe_set_ui", None, [vp, dbl, dbl, dbl]), ("probe_cache_used", ctypes.c_int, [vp]),
-            ("probe_expm", ctypes.c_int, [ctypes.c_int, pd, pd]),
+            ("probe_expm", ctypes.c_int, [ctypes.c_int, pd, pd, ctypes.c_int]),
             ("probe_endstop", None, [dbl, dbl, dbl, dbl, dbl, dbl, pd]),
             ("probe_friction_affine", None, [ctypes.c_int, dbl, dbl, dbl, pd])):
         f = getattr(L, name)
@@ -462,6 +462,9 @@ CASES = {
     "R_load switching every 37 ms": (
         PROTO(), [(with_R(sine(0.01, 2.0), lambda t: (2.0, 40.0, 0.5, 7.0)[int(t / 0.037) % 4]), 1e-3, 1.0)],
         lambda a, m: a.E_elec > 0),
+    "R_load switching with steps longer than h_max (2.5 ms)": (
+        PROTO(), [(with_R(sine(0.01, 2.0), lambda t: (3.0, 8.0)[int(t / 0.04) % 2]), 2.5e-3, 1.0)],
+        lambda a, m: a.E_elec > 0 and a.steps == 400),
     "K_i above K_gen (machine loss), viscous friction": (
         P(K_i=0.11, f_vi=2e-5), [(sine(0.01, 2.0), 1e-3, 0.5)], lambda a, m: a.E_machine > 0),
     "no friction (T_cu = f_vi = 0)": (
@@ -608,15 +611,15 @@ def test_endstop_step_every_branch(lib):
 
 
 def test_expm_is_the_python_expm(lib):
-    """linalg_expm against linalg.expm on random 12 x 12 (and smaller) matrices of
-    norms from 1e-3 (no squaring) to 1e6 (about 25 squarings), half the entries zero;
+    """linalg_expm_minus_identity and linalg_expm against the Python's on random 12 x 12 (and smaller) matrices of
+    norms from 1e-13 (no squaring) to 1e6 (about 25 squarings), half the entries zero;
     the large ones made stable (Gershgorin: a negative diagonal dominating its row) as
     a passive regime's are, so that exp does not overflow."""
     rng = random.Random(11)
     squarings = set()
     for trial in range(60):
         n = rng.choice([3, 6, 12])
-        scale = 10.0 ** rng.uniform(-3, 6)
+        scale = 10.0 ** rng.uniform(-13, 6)
         a = [[(rng.gauss(0, 1) * scale if rng.random() < 0.5 else 0.0) for _ in range(n)] for _ in range(n)]
         if scale > 1.0:
             for r in range(n):
@@ -624,10 +627,11 @@ def test_expm_is_the_python_expm(lib):
         norm = max(sum(abs(v) for v in row) for row in a)
         squarings.add(max(0, math.ceil(math.log2(norm / 0.5)) + 1) if norm > 0.5 else 0)
         flat = (ctypes.c_double * (n * n))(*[v for row in a for v in row])
-        out = (ctypes.c_double * (n * n))()
-        assert lib.probe_expm(n, flat, out) == 0
-        want = linalg.expm(a)
-        assert list(out) == [v for row in want for v in row], (trial, n, scale)
+        for minus_identity, f in ((1, linalg.expm_minus_identity), (0, linalg.expm)):
+            out = (ctypes.c_double * (n * n))()
+            assert lib.probe_expm(n, flat, out, minus_identity) == 0
+            want = f(a)
+            assert list(out) == [v for row in want for v in row], (f.__name__, trial, n, scale)
     assert 0 in squarings and max(squarings) > 20
 
 
@@ -733,26 +737,27 @@ def test_step_refuses_a_step_it_cannot_take_and_keeps_the_state(lib, h):
 
 
 def test_step_refuses_more_substeps_than_its_limit_instead_of_looping(lib):
-    """h_max = 1e-12 s passes its range check (0, 1]; a 1 ms step would take 1e9
-    substeps (the Python loops for hours; at h_max = 1e-300 it raises OverflowError)."""
-    p = P(h_max=1e-12)
+    """h_max = 1e-6 s is the smallest the table accepts; a step of 20 s (the slave
+    warns above h_warn but takes it) would take 2e7 substeps, which the Python runs
+    for ten minutes and more (the glue's own limit on substeps is far lower). The C
+    refuses it with the state kept, and takes what it can."""
+    p = P(h_max=1e-6)
     assert all(q.check(p[q.name]) is None for q in TABLE)
-    with pytest.raises(OverflowError):
-        Absorber(P(h_max=1e-300)).step(0.02, 0.1, 5.0, 12.0, 1e-3)
     c = Native(lib, p)
     before = c.state()
-    n, texts = c.step(0.02, 0.1, 5.0, 12.0, 1e-3)
+    n, texts = c.step(0.02, 0.1, 5.0, 12.0, 20.0)
     assert n == -1 and "substeps" in texts[0] and c.state() == before
-    n, _ = c.step(0.02, 0.1, 5.0, 12.0, 1e-6)    # 1e6 substeps: taken
-    assert n == 0 and c.state() != before
+    n, texts = c.step(0.02, 0.01, 5.0, 12.0, 1.0)    # 1e6 substeps, inside the stroke: taken
+    assert n == 0 and c.state() != before, texts
 
 
 def test_step_refuses_an_update_the_python_cannot_form(lib):
-    """L_i = 1e-300 H passes its range check (0, 1]; the regime matrix then holds
-    R / L_i = inf and the Python's expm raises OverflowError. The C refuses the step
-    and keeps the state (the glue refuses such parameters first)."""
-    p = P(L_i=1e-300)
-    assert all(q.check(p[q.name]) is None for q in TABLE)
+    """The physics does not rely on the glue for this: with L_i = 1e-308 H (below the
+    table's 10 uH, the glue refuses it) the regime matrix holds K_gen G / L_i = inf and the
+    Python's expm raises OverflowError. The C refuses the step and keeps the state
+    instead of returning NaN."""
+    p = P(L_i=1e-308)
+    assert BY_NAME["L_i"].check(p["L_i"]) is not None
     with pytest.raises(OverflowError):
         Absorber(p).step(0.02, 0.1, 5.0, 12.0, 1e-3)
     c = Native(lib, p)

@@ -111,11 +111,12 @@ int linalg_solve(int n, const LinalgMat *a, const LinalgMat *b, LinalgMat *out) 
     return 0;
 }
 
-/* expm: norm = max row sum of |a|; s = max(0, ceil(log2(norm / 0.5)) + 1) squarings
- * where norm > 0.5 (a NaN norm gives s = 0, as in the Python); x = a 2**-s; the
- * Pade odd part u = x (c1 I + c3 x^2 + c5 x^4), even part v = c0 I + c2 x^2 + c4 x^4
- * + c6 x^6, e = (v - u)^-1 (v + u), squared s times. */
-int linalg_expm(int n, const LinalgMat *a, LinalgMat *out) {
+/* expm_minus_identity: norm = max row sum of |a|; s = max(0, ceil(log2(norm / 0.5))
+ * + 1) squarings where norm > 0.5 (a NaN norm gives s = 0, as in the Python);
+ * x = a 2**-s; the Pade odd part u = x (c1 I + c3 x^2 + c5 x^4), even part
+ * v = c0 I + c2 x^2 + c4 x^4 + c6 x^6; e = (v - u)^-1 _lin(2.0, u, 0.0, u); s times
+ * e = _lin(1.0, e e, 2.0, e). */
+int linalg_expm_minus_identity(int n, const LinalgMat *a, LinalgMat *out) {
     LinalgMat x, eye, x2, x4, x6, t, u, v;
     LinalgMat den = {{{0.0}}}, num = {{{0.0}}};   /* (zeroed: gcc cannot see that lin fills them) */
     const double *c = PADE6;
@@ -160,13 +161,25 @@ int linalg_expm(int n, const LinalgMat *a, LinalgMat *out) {
     lin(n, c[4], &x4, 1.0, &t, &t);
     lin(n, c[6], &x6, 1.0, &t, &v);
     lin(n, 1.0, &v, -1.0, &u, &den);
-    lin(n, 1.0, &v, 1.0, &u, &num);
+    lin(n, 2.0, &u, 0.0, &u, &num);
     if (linalg_solve(n, &den, &num, out) != 0) {
         return -1;
     }
     for (k = 0; k < s; k++) {
         linalg_matmul(n, out, out, &t);
-        *out = t;
+        lin(n, 1.0, &t, 2.0, out, out);
+    }
+    return 0;
+}
+
+/* expm: expm_minus_identity, then row[r] += 1.0 on the diagonal */
+int linalg_expm(int n, const LinalgMat *a, LinalgMat *out) {
+    int r;
+    if (linalg_expm_minus_identity(n, a, out) != 0) {
+        return -1;
+    }
+    for (r = 0; r < n; r++) {
+        out->m[r][r] += 1.0;
     }
     return 0;
 }

@@ -25,9 +25,15 @@ void linalg_matmul(int n, const LinalgMat *a, const LinalgMat *b, LinalgMat *out
  * (out is then undefined). */
 int linalg_solve(int n, const LinalgMat *a, const LinalgMat *b, LinalgMat *out);
 
-/* linalg.expm(a): exp(a) by scaling and squaring with a (6,6) Pade approximant.
- * Returns 0, or -1 where the Python raises: the norm of a is infinite (math.ceil
- * of an infinite log2: OverflowError) or the Pade denominator is singular. */
+/* linalg.expm_minus_identity(a): exp(a) - I by scaling and squaring with a (6,6)
+ * Pade approximant, never forming exp(a): E = (V - U)^-1 2U, then E <- E E + 2 E per
+ * squaring. Returns 0, or -1 where the Python raises: the norm of a is infinite
+ * (math.ceil of an infinite log2: OverflowError) or the Pade denominator is singular
+ * (ZeroDivisionError). */
+int linalg_expm_minus_identity(int n, const LinalgMat *a, LinalgMat *out);
+
+/* linalg.expm(a): exp(a) = I + expm_minus_identity(a) (1.0 added to each diagonal
+ * entry). Returns 0, or -1 as expm_minus_identity. */
 int linalg_expm(int n, const LinalgMat *a, LinalgMat *out);
 
 #endif /* NUMERICS_LINALG_H */

@@ -12,23 +12,24 @@
  *   - an int times a float in the Python (band * T_cu, -cond / L_i, bz * hb) is the
  *     int converted to double first, as written here;
  *   - the Python's update cache (a dict per step length, of dicts per regime code)
- *     holds pure functions of the key; here one hash table keyed by (h, R_load in
- *     load_mode 1, code), filled on first use from the same expressions, so the
+ *     holds pure functions of the key; here tables keyed by (h, R_load in load_mode
+ *     1) of entries per code, filled on first use from the same expressions, so the
  *     values are the ones Python computes whatever either cache holds.
  *
- * Where the Python misbehaves (reported, not fixed there; the glue refuses what it
- * can first, and absorber_step returns -1 with the state untouched for the rest):
+ * Where the Python misbehaves (reported, not fixed there; the slave and the glue
+ * refuse such steps and parameters first, and absorber_step returns -1 with the state
+ * untouched for the rest):
  *   - Absorber.step divides by h (h = 0: ZeroDivisionError) and takes
- *     n = int(math.ceil(h / h_max - 1e-9)) substeps: h_max = 1e-300 passes the range
- *     check (0, 1] and a 1 ms step then overflows (OverflowError) or, for h_max
- *     merely tiny (1e-12), loops for hours; refused above ABSORBER_MAX_SUBSTEPS;
+ *     n = int(math.ceil(h / h_max - 1e-9)) substeps without a limit: an infinite h
+ *     raises OverflowError, and a long step at a small h_max runs for minutes (h_max
+ *     = 1e-6 s, the table's least, and h = 20 s: 2e7 substeps); refused above
+ *     ABSORBER_MAX_SUBSTEPS (the slaves' own limit, 100000, is lower);
  *   - linalg.expm raises OverflowError when the regime matrix has an infinite norm
- *     (L_i = 1e-300 H passes its range check (0, 1]; R / L_i overflows), and an update
+ *     (L_i = 1e-308 H, below the table's range: K_gen G / L_i overflows); an update
  *     of non-finite entries would make the state NaN silently: both refused.
  */
 #include <math.h>
 #include <stdarg.h>
-#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -111,8 +112,12 @@ static void derive(Absorber *a) {
 }
 
 void absorber_cache_clear(Absorber *a) {
-    memset(&a->cache.key, 0, sizeof a->cache.key);
-    a->cache.used = 0;
+    int j;
+    a->cache.n_tables = 0;
+    a->cache.n_entries = 0;
+    for (j = 0; j <= ABSORBER_MAX_DEPTH; j++) {
+        a->cache.recent[j] = 0;
+    }
 }
 
 void absorber_init(Absorber *a, const SpEhsaParams *p) {
@@ -370,63 +375,82 @@ static int make_update(const Absorber *a, int code, double R_load, double h, Abs
     return 0;
 }
 
-/* hash of (h, R_load, code) over the bits of the doubles */
-static unsigned cache_hash(double h, double R, int code) {
-    uint64_t bh, bR, z;
-    memcpy(&bh, &h, sizeof bh);
-    memcpy(&bR, &R, sizeof bR);
-    z = bh * UINT64_C(0x9E3779B97F4A7C15) ^ (bR + (uint64_t)code) * UINT64_C(0xC2B2AE3D27D4EB4F);
-    z ^= z >> 29;
-    return (unsigned)(z % ABSORBER_CACHE_SIZE);
-}
-
 /* Absorber._table + tab.get(code) / tab[code] = _update(...): the update of regime
- * code over h (R_load keyed in load_mode 1 only), computed on first use. Python
- * keys equal floats alike; here equal bits (a different bit pattern of an equal
- * value only computes the same entry again). NULL where make_update fails. */
-static const AbsorberUpdate *lookup(Absorber *a, int code, double R_load, double h) {
+ * code over h (R_load keyed in load_mode 1 only), computed on first use. The table
+ * of the last piece at the same depth is tried first (a step at a fixed h finds it at
+ * once), then the others; keys compare as the Python's dict compares floats (==).
+ * NULL where make_update fails. */
+static const AbsorberUpdate *lookup(Absorber *a, int code, double R_load, double h, int depth) {
     AbsorberCache *k = &a->cache;
     double Rk = a->mode == 1 ? R_load : 0.0;
-    unsigned j = cache_hash(h, Rk, code);
-    for (;;) {
-        AbsorberCacheKey *e = &k->key[j];
-        if (e->code == 0) {
-            break;
+    int t = k->recent[depth], e;
+    AbsorberCacheTable *tab;
+    AbsorberUpdate *up;
+    if (!(t < k->n_tables && k->table[t].h == h && k->table[t].R_load == Rk)) {
+        for (t = 0; t < k->n_tables; t++) {
+            if (k->table[t].h == h && k->table[t].R_load == Rk) {
+                break;
+            }
         }
-        if (e->code == code + 1 && e->h == h && e->R_load == Rk) {
-            return &k->upd[j];
+        if (t == k->n_tables) {
+            if (t == ABSORBER_CACHE_TABLES) {
+                absorber_cache_clear(a);
+                t = 0;
+            }
+            tab = &k->table[t];
+            tab->h = h;
+            tab->R_load = Rk;
+            memset(tab->entry, 0, sizeof tab->entry);
+            k->n_tables = t + 1;
         }
-        j = (j + 1) % ABSORBER_CACHE_SIZE;
+        k->recent[depth] = t;
     }
-    if (4 * (k->used + 1) > 3 * ABSORBER_CACHE_SIZE) {   /* full: empty it, as the Python at CACHE_LIMIT */
+    tab = &k->table[t];
+    e = tab->entry[code];
+    if (e != 0) {
+        return &k->upd[e - 1];
+    }
+    if (k->n_entries == ABSORBER_CACHE_ENTRIES) {      /* full: empty it, keep this table */
         absorber_cache_clear(a);
-        j = cache_hash(h, Rk, code);
+        tab = &k->table[0];
+        tab->h = h;
+        tab->R_load = Rk;
+        memset(tab->entry, 0, sizeof tab->entry);
+        k->n_tables = 1;
     }
-    if (make_update(a, code, R_load, h, &k->upd[j]) != 0) {
+    up = &k->upd[k->n_entries];
+    if (make_update(a, code, R_load, h, up) != 0) {
         return NULL;
     }
-    k->key[j].h = h;
-    k->key[j].R_load = Rk;
-    k->key[j].code = code + 1;
-    k->used++;
-    return &k->upd[j];
+    tab->entry[code] = (short)(++k->n_entries);
+    return up;
 }
 
 /* ------------------------------------------------------------------ stepping */
 
 /* Absorber._advance: advance the internal state over h; where the end of the piece
  * is in another regime, halve it (to MAX_DEPTH) and advance the halves instead; book
- * the energy of the accepted piece. *impulse is the Python's self._impulse. Returns
- * -1 where an update cannot be formed. */
-static int advance(Absorber *a, double h, int depth, double *impulse) {
+ * the energy of the accepted piece. switched: the regime changed at the start of h
+ * (a new R_load), so the first half is halved again down to MAX_DEPTH. *impulse is
+ * the Python's self._impulse. Returns -1 where an update cannot be formed. */
+static int advance(Absorber *a, double h, int depth, int switched, double *impulse) {
     AbsorberState *s = &a->s;
-    double v = s->v;
-    double d = s->d, u = s->u, i = s->i;
-    int code = regime_code(a, d, u, i, v, s->v_bus);
-    const AbsorberUpdate *up = lookup(a, code, s->R_load, h);
+    const AbsorberUpdate *up;
     const double *P0, *P1, *P2, *imp;
-    double k0, k1, k2, ki, d1, u1, i1, G, w0, w1, tf0, tf1, Ki, ii, hh;
-    int mode2 = a->mode == 2;
+    double v, d, u, i, k0, k1, k2, ki, d1, u1, i1, G, w0, w1, tf0, tf1, Ki, ii, hh;
+    int code, mode2 = a->mode == 2;
+    if (switched && depth < ABSORBER_MAX_DEPTH) {
+        if (advance(a, 0.5 * h, depth + 1, 1, impulse) != 0) {
+            return -1;
+        }
+        return advance(a, 0.5 * h, depth + 1, 0, impulse);
+    }
+    v = s->v;
+    d = s->d;
+    u = s->u;
+    i = s->i;
+    code = regime_code(a, d, u, i, v, s->v_bus);
+    up = lookup(a, code, s->R_load, h, depth);
     if (up == NULL) {
         return -1;
     }
@@ -454,10 +478,10 @@ static int advance(Absorber *a, double h, int depth, double *impulse) {
         i1 = 0.0;       /* the conducting diode pair blocks as its current reaches zero */
     }
     if (depth < ABSORBER_MAX_DEPTH && regime_code(a, d1, u1, i1, v, s->v_bus) != code) {
-        if (advance(a, 0.5 * h, depth + 1, impulse) != 0) {
+        if (advance(a, 0.5 * h, depth + 1, 0, impulse) != 0) {
             return -1;
         }
-        return advance(a, 0.5 * h, depth + 1, impulse);
+        return advance(a, 0.5 * h, depth + 1, 0, impulse);
     }
     *impulse += imp[0] * d + imp[1] * u + imp[2] * i + imp[3] * v + ki;
     s->d = d1;
@@ -532,7 +556,7 @@ int absorber_step(Absorber *a, double x, double v, double R_load, double v_bus, 
     StepLog log;
     double x0, vc, e_mech0, e_elec0, impulse, hm, x1, stroke, imp_stop, f_stop_end, prev, f_mean, fb;
     double n_real = 1.0;
-    int has_prev, om;
+    int has_prev, om, switched;
 
     log.buf = msg;
     log.size = msg_size;
@@ -555,6 +579,9 @@ int absorber_step(Absorber *a, double x, double v, double R_load, double v_bus, 
     x0 = s->x;          /* the previous hold's end point x_end */
     vc = v + (x - x0) / h;
     s->v = vc;
+    /* a new R_load (mode 1) switches the load at t_k: the first piece is located as
+     * a regime switch at t_k would be */
+    switched = a->mode == 1 && R_load != s->R_load;
     s->R_load = R_load;
     s->v_bus = v_bus;
     s->Voff = v_bus + a->Vd;
@@ -562,14 +589,14 @@ int absorber_step(Absorber *a, double x, double v, double R_load, double v_bus, 
     e_elec0 = s->E[TERM_elec];
     impulse = 0.0;
     if (h <= hm) {
-        if (advance(a, h, 0, &impulse) != 0) {
+        if (advance(a, h, 0, switched, &impulse) != 0) {
             goto failed;
         }
     } else {
         long n = n_real < 1.0 ? 1 : (long)n_real, j;
         double hs = h / (double)n;
         for (j = 0; j < n; j++) {
-            if (advance(a, hs, 0, &impulse) != 0) {
+            if (advance(a, hs, 0, j == 0 && switched, &impulse) != 0) {
                 goto failed;
             }
         }

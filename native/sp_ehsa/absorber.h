@@ -13,7 +13,8 @@
  * conduction, belt contact) the system is linear and is advanced exactly by a
  * matrix exponential; a piece whose regime changes is halved down to MAX_DEPTH.
  *
- * Memory: an Absorber holds no pointer and owns no memory; the caller allocates it.
+ * Memory: an Absorber holds no pointer and owns no memory; the caller allocates it
+ * (sizeof(Absorber) = 75712 B on x86_64: the state 256 B, the update cache 75048 B).
  * Its parts:
  *   p      the parameters (set by absorber_init, fixed afterwards);
  *   G .. Ki  derived from p alone (absorber._derive);
@@ -27,6 +28,9 @@
  *          restoring s needs no cache work, and the cache need not be saved.
  *          absorber_cache_clear empties it (absorber_init does).
  * Instances are independent: no function keeps state outside its Absorber.
+ * Cost: about 540 instructions per 1 ms step of the bench sine once the cache holds
+ * what the sine visits (benchmarks/native/callgrind_absorber.py); a cache miss costs
+ * one 12 x 12 expm, about 200000.
  *
  * Outputs of the FMU (fmu_src/SpEhsa.py VARIABLES getter -> C):
  *   F -> s.F_out, F_end -> s.F_end, F_mean -> s.F_mean, F_stop -> s.F_stop,
@@ -111,19 +115,24 @@ typedef struct {
     int contact;            /* belt in contact (bz != 0) */
 } AbsorberUpdate;
 
-/* open-addressing table of updates keyed by (h, R_load, code); emptied when it is
- * three quarters full (the Python empties its cache at CACHE_LIMIT step lengths) */
-#define ABSORBER_CACHE_SIZE 256
+/* The Python's cache, a dict per step length (and R_load in load_mode 1) of dicts per
+ * regime code, as tables of (h, R_load) whose slots per code index a pool of updates.
+ * When the tables or the pool are full, everything is emptied (the Python empties its
+ * cache at CACHE_LIMIT step lengths); a result never depends on that. */
+#define ABSORBER_CACHE_TABLES 32
+#define ABSORBER_CACHE_ENTRIES 256
 typedef struct {
     double h;
-    double R_load;          /* 0 unless load_mode 1 */
-    int code;               /* regime code + 1; 0: empty slot */
-} AbsorberCacheKey;
+    double R_load;                      /* 0 unless load_mode 1 */
+    short entry[ABSORBER_N_CODES];      /* 1 + index into upd; 0: not computed yet */
+} AbsorberCacheTable;
 
 typedef struct {
-    int used;
-    AbsorberCacheKey key[ABSORBER_CACHE_SIZE];
-    AbsorberUpdate upd[ABSORBER_CACHE_SIZE];
+    int n_tables;                       /* tables in use */
+    int n_entries;                      /* updates in use */
+    int recent[ABSORBER_MAX_DEPTH + 1]; /* the table of the last piece at each depth */
+    AbsorberCacheTable table[ABSORBER_CACHE_TABLES];
+    AbsorberUpdate upd[ABSORBER_CACHE_ENTRIES];
 } AbsorberCache;
 
 typedef struct {
