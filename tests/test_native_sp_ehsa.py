@@ -562,6 +562,32 @@ def test_long_run_through_cache_clears(libs):
     assert cmp.py.stop_hits >= 40 and all(n >= 3 for n in clears.values()), (cmp.py.stop_hits, clears)
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_random_inputs_and_steps(libs, seed):
+    """A host that jumps: a random walk of x across both stops with random (not
+    consistent) velocities, step sizes from 50 us to 3 ms, R_load and v_bus from small
+    sets changing at random, under random parameters of every load and output mode.
+    Bit-identical after every step."""
+    rng = random.Random(100 + seed)
+    p = _random_params(1000 + seed)
+    p["load_mode"] = seed % 3
+    cmp = Compare(libs, p)
+    x, stroke = 0.5 * p["stroke"], p["stroke"]
+    R, vb = 5.0, 12.0
+    for k in range(1500):
+        x = min(max(x + rng.gauss(0.0, 0.04 * stroke), -0.2 * stroke), 1.2 * stroke)
+        v = rng.gauss(0.0, 0.3)
+        if rng.random() < 0.05:
+            R = rng.choice([0.3, 2.0, 5.0, 40.0, 1e9])
+        if rng.random() < 0.05:
+            vb = rng.choice([0.0, 6.0, 12.0, 14.4])
+        h = rng.choice([5e-5, 2.5e-4, 1e-3, 1e-3, 1e-3, 3e-3])
+        cmp.step(x, v, R, vb, h, f"step {k}")
+    d = cmp.summary(f"random inputs {seed}")
+    assert d == 0.0 and not any(cmp.unequal.values()), cmp.worst
+    assert cmp.py.stop_hits >= 3 and len(cmp.py.seen) >= 6, (cmp.py.stop_hits, cmp.py.seen)
+
+
 def test_derived_values_and_calculated_parameters(lib):
     """Absorber._derive, drivetrain.m_eq, generator.c_eq / k_eq / dead band,
     friction and end-stop functions: the Python's values to the last bit."""
