@@ -7,7 +7,8 @@ numerics", the parameter and OCV tables); it imports nothing of fmu_src.
     soc' = i_b / (3600 Q_nom)
 
 U_oc: 4 cells of the docs' table, linear between its points, the end segments extended.
-Charge controller: the path opens when v_t reaches V_max, closes when it falls to V_rec.
+Charge controller: the path opens when v_t reaches V_max, closes when v_t has fallen to
+V_rec and the terminal voltage of the same state with the path closed is below V_max.
 Auxiliary load: off when v_t falls to V_lvd, on again when it reaches V_lvd_on. Dump
 chopper (path open only): off below V_set, (v - V_set)/R_slope regulating, v/R_dump at
 full duty (from V_sat = V_set R_dump/(R_dump - R_slope)); V_set is the terminal voltage
@@ -36,6 +37,10 @@ OCV = ((0.00, 2.50), (0.05, 2.95), (0.10, 3.10), (0.20, 3.20), (0.30, 3.24), (0.
        (1.00, 3.60))
 V_AUX = 12.8
 RTOL, ATOL = 1e-12, 1e-15
+#: the controller closes only once the closed-path terminal voltage is this far below
+#: V_max [V]: it equals V_max at the instant the path opens, and an event located there
+#: (brentq, 1e-15 s) may land either side of it
+V_CLOSE_MARGIN = 1e-9
 
 
 class ZenoError(RuntimeError):
@@ -63,6 +68,10 @@ class BatteryReference:
         self.p = p
         self.G_on = p["P_aux_nom"] / V_AUX ** 2
         self.Q = 3600.0 * p["Q_nom"]
+
+    def closed_terminal_voltage(self, y, z):
+        """v_t [V] the state y would have with the charge path closed (aux as in z)."""
+        return self.branches(y, dict(z, closed=True, dump=0))[0]
 
     def branches(self, y, z):
         """(v_t, i_c, i_aux, i_b, i_dump) at state y = (v, v_1, soc) in discrete state z."""
@@ -109,8 +118,10 @@ class BatteryReference:
             return self.branches(y, z)[0]
         if z["closed"]:
             ev.append((lambda t, y: vt(t, y) - p["V_max"], 1, "open"))
-        else:
-            ev.append((lambda t, y: vt(t, y) - p["V_rec"], -1, "close"))
+        else:   # both conditions hold: v_t down to V_rec, the closed path below V_max
+            ev.append((lambda t, y: max(vt(t, y) - p["V_rec"],
+                                        self.closed_terminal_voltage(y, z) - (p["V_max"] - V_CLOSE_MARGIN)),
+                       -1, "close"))
         if self.G_on > 0.0:
             if z["aux"]:
                 ev.append((lambda t, y: vt(t, y) - p["V_lvd"], -1, "aux off"))
@@ -157,10 +168,12 @@ class BatteryReference:
     def check_consistent(self, y, z, t):
         """A switch of the charge path moves v_t at once (R_0 i_b); should it land beyond
         the other threshold, the controller would switch back at once, for ever (a Zeno
-        chatter the docs' law does not resolve): refuse rather than pick an answer."""
+        chatter): refuse rather than pick an answer. The docs' law rules it out (it
+        closes only where the closed path stays below V_max); this checks it."""
         p = self.p
         vt = self.branches(y, z)[0]
-        if (z["closed"] and vt >= p["V_max"]) or (not z["closed"] and vt <= p["V_rec"]):
+        reclose = (vt <= p["V_rec"] and self.closed_terminal_voltage(y, z) < p["V_max"] - V_CLOSE_MARGIN)
+        if (z["closed"] and vt >= p["V_max"]) or (not z["closed"] and reclose):
             raise ZenoError(f"t = {t:.6g} s: the charge path {'closed' if z['closed'] else 'opened'} and moved"
                             f" v_t to {vt:.4g} V, beyond the other threshold: the controller chatters")
 

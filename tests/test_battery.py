@@ -183,6 +183,42 @@ def test_aux_load_discharges_reconnects_the_charge_path_and_has_a_low_voltage_di
     assert c.v_t <= p["V_lvd"] + 0.05
 
 
+def test_no_zeno_chatter_when_closing_would_exceed_V_max():
+    """A nearly full battery (soc0 0.98) under a 100 W aux load with V_rec = 13.6 V, fed
+    rectifier pulses 70 |sin(2 pi 2.5 t)|^3 A for 2 s (10 pulses). Each pulse drives v_t
+    to V_max and the path opens; with the path open the aux load holds v_t below V_rec,
+    while the bus, held up by the chopper, would put the battery over V_max again the
+    moment the path closed. The controller recloses only once the closed-path terminal
+    voltage is below V_max, i.e. on the pulse's falling edge: one cut-off per pulse
+    (measured 10, each open 63 ms; the law without that condition switched 160 680 times,
+    at every located substep). The energy books still close to round-off."""
+    p = params(soc0=0.98, P_aux_nom=100.0, V_rec=13.6)
+    c = Circuit(p)
+    f, peak = 2.5, 70.0
+    opened, closed = [], []
+
+    def i_in(t):
+        return peak * abs(math.sin(2 * math.pi * f * t)) ** 3
+
+    h = 1e-3
+    for k in range(2000):
+        for m in c.step(i_in(k * h), h):
+            if m.startswith("charge path opened"):
+                opened.append(c.t)
+            elif m.startswith("charge path closed"):
+                closed.append(c.t)
+    assert len(opened) == c.cutoffs == 10          # one per pulse
+    assert len(closed) == 10 and all(a < b for a, b in zip(opened, closed))
+    # open for a good part of each pulse (tens of ms), not a substep
+    assert min(b - a for a, b in zip(opened, closed)) > 0.03
+    # opening on the rising edge, closing on the falling edge, in the same pulse
+    for a, b in zip(opened, closed):
+        assert math.floor(a * 2 * f) == math.floor(b * 2 * f)
+        assert (a * 2 * f) % 1.0 < 0.5 < (b * 2 * f) % 1.0
+    assert c.E["batt"] > 0.0 and c.E["dump"] > 0.0 and c.E["aux"] > 0.0
+    assert abs(c.balance_residual()) < 1e-12 * c.E["in"]
+
+
 def test_energy_balance_closes_to_round_off_through_every_regime():
     """Cut-off, dump regulating and full, aux load, reconnect: the books balance."""
     p = params(soc0=0.99, Q_nom=0.003, P_aux_nom=30.0, V_rec=13.9)

@@ -278,6 +278,11 @@ def rectified_sine(I, f):
     return lambda t: I * abs(math.sin(2.0 * math.pi * f * t))
 
 
+def rectified_cube(I, f):
+    """|sin|^3: every half-wave a pulse"""
+    return lambda t: I * abs(math.sin(2.0 * math.pi * f * t)) ** 3
+
+
 def pulses(I, f):
     """sin^3 half-waves: the rectifier's current on a road's bumps"""
     return lambda t: I * max(0.0, math.sin(2.0 * math.pi * f * t)) ** 3
@@ -334,6 +339,9 @@ CASES = {
     "non-default parameters": (
         P(**NON_DEFAULT), [(pulses(40.0, 2.0), 1e-3, 2.0)],
         lambda c, m: c.cutoffs >= 1 and c.E["aux"] > 0.0 and c.h_sub < 2.0e-4),
+    "closing held off while it would exceed V_max (one cut-off per pulse)": (
+        P(soc0=0.98, P_aux_nom=100.0, V_rec=13.6), [(rectified_cube(70.0, 2.5), 1e-3, 1.0)],
+        lambda c, m: c.cutoffs == 5 and sum("charge path closed" in x for x in m) == 5),
     "R_0 = 0 (no RC time constant)": (
         P(R_0=0.0, soc0=0.99, Q_nom=0.003), [(pulses(60.0, 1.0), 1e-3, 4.0)],
         lambda c, m: c.cutoffs >= 1),

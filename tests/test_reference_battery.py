@@ -5,7 +5,8 @@ the controller, the aux load and the chopper located by an event).
 The input is what the absorber's bridge gives: rectified pulses, held by the host over
 each 1 ms step (and constant over 5 ms). Each case reaches the regimes it is named after:
 charging with the aux load on, the cut-off with the latched and with the fixed chopper
-setpoint (regulating and at full duty), the path closing again at V_rec, the aux load's
+setpoint (regulating and at full duty), the path closing again at V_rec, the path held
+open over each pulse while closing would put the battery over V_max, the aux load's
 low-voltage disconnect and reconnection.
 
 With h_int = 10 us the FMU must match the reference to TOL_FINE in every output. What
@@ -44,6 +45,10 @@ CASES = {
     "closing again at V_rec": ({"soc0": 0.997, "Q_nom": 0.005, "P_aux_nom": 100.0, "V_rec": 13.6},
                                np.where(np.arange(N) < 150, pulses(60.0), 0.0)),
     "low-voltage disconnect": ({"soc0": 0.055, "Q_nom": 0.005, "P_aux_nom": 100.0}, pulses(25.0, delay=0.1)),
+    # the aux load holds the open battery below V_rec while each pulse holds the bus up:
+    # the path recloses only on the falling edge, where closed it stays below V_max
+    "closing held off over each pulse": ({"soc0": 0.98, "P_aux_nom": 100.0, "V_rec": 13.6},
+                                         pulses(70.0, freq=2.5)),
 }
 OUTPUTS = ("v_bus", "v_batt", "u_oc", "v_1", "soc", "i_batt", "i_dump", "i_aux", "v_set", "E_in", "E_batt",
            "E_dump", "E_aux", "E_loss", "E_stored", "charge_open", "aux_on")
@@ -110,7 +115,9 @@ H_INT_FINE = 1e-5
 #: where the current steps by 10 A) and 1.8e-4 at the low-voltage disconnect (i_batt:
 #: the OCV's steepest segment, 36 V per unit soc)
 TOL_FINE = {"charging, aux on": 1e-6, "cut-off, latched setpoint": 2e-4, "cut-off, fixed V_dump": 2e-4,
-            "closing again at V_rec": 5e-3, "low-voltage disconnect": 5e-4}
+            "closing again at V_rec": 5e-3, "low-voltage disconnect": 5e-4,
+            # measured 2e-4 (v_batt at the reclosing, on the knee at soc 0.98)
+            "closing held off over each pulse": 5e-4}
 #: a switch may sit one step apart from the reference's at most this often
 TOL_SWITCH = 2.0 / N
 
@@ -149,13 +156,20 @@ def test_the_cases_exercise_what_they_name():
     assert (np.diff(r["charge_open"]) > 0).sum() == 1 and (np.diff(r["charge_open"]) < 0).sum() == 1
     r = reference("low-voltage disconnect")
     assert (np.diff(r["aux_on"]) < 0).any() and (np.diff(r["aux_on"]) > 0).any()
+    # one cut-off per pulse (3 in 0.6 s), each held open for tens of ms though the open
+    # battery is below V_rec all along: the closed-path condition is what recloses it
+    r = reference("closing held off over each pulse")
+    op = r["charge_open"] == 1.0
+    assert (np.diff(r["charge_open"]) > 0).sum() == 3 and (np.diff(r["charge_open"]) < 0).sum() == 3
+    assert op.sum() > 100 and (r["v_batt"][op] < 13.6).mean() > 0.9
 
 
 #: (case, parameter): a 1 % change must exceed TOL_FINE
 PERTURBED = ([("charging, aux on", n) for n in ("C_bus", "R_0", "R_1", "C_1", "R_s", "Q_nom", "soc0", "P_aux_nom")]
              + [("cut-off, latched setpoint", n) for n in ("V_max", "R_slope", "R_dump")]
              + [("cut-off, fixed V_dump", "V_dump"), ("closing again at V_rec", "V_rec"),
-                ("low-voltage disconnect", "V_lvd"), ("low-voltage disconnect", "V_lvd_on")])
+                ("low-voltage disconnect", "V_lvd"), ("low-voltage disconnect", "V_lvd_on"),
+                ("closing held off over each pulse", "V_max")])
 
 
 @pytest.mark.parametrize("case, name", PERTURBED, ids=[n for _c, n in PERTURBED])
@@ -170,7 +184,9 @@ def test_one_percent_of_any_parameter_breaks_the_tolerance(case, name):
 #: disconnect (i_batt). Not "closing again at V_rec": there U_oc held over 0.5 ms puts
 #: v_t 6 mV off and the closing one step later, where the current steps by 10 A.
 TOL_DEFAULT = {"charging, aux on": 3e-4, "cut-off, latched setpoint": 6e-3, "cut-off, fixed V_dump": 6e-3,
-               "low-voltage disconnect": 2e-2}
+               "low-voltage disconnect": 2e-2,
+               # measured 4.9e-4 (E_batt)
+               "closing held off over each pulse": 1e-3}
 
 
 @pytest.mark.parametrize("case", list(TOL_DEFAULT))

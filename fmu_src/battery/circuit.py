@@ -179,10 +179,15 @@ class Circuit:
         vt = r["v_t"]
         U1 = ocv.U_oc(soc1)
         vt1 = vt[0] * v1 + vt[1] * w1 + vt[2] * U1
-        closed1 = controller.charge_path_next(self.closed, vt1, p["V_max"], p["V_rec"])
         aux1 = self.aux_on
         if self.G_aux_on > 0.0:
             aux1 = controller.aux_next(self.aux_on, vt1, p["V_lvd"], p["V_lvd_on"])
+        if self.closed:
+            vtc1 = vt1
+        else:   # the terminal voltage with the path closed (and the aux switch as it will be)
+            vc = self.rows((True, aux1, controller.DUMP_OFF))["v_t"]
+            vtc1 = vc[0] * v1 + vc[1] * w1 + vc[2] * U1
+        closed1 = controller.charge_path_next(self.closed, vt1, vtc1, p["V_max"], p["V_rec"])
         mode1 = controller.dump_mode(v1, not self.closed, Vs, p["R_slope"], p["R_dump"])
         changed = closed1 != self.closed or aux1 != self.aux_on or mode1 != key[2]
         if changed and depth < MAX_DEPTH:
@@ -209,7 +214,8 @@ class Circuit:
                                   f" chopper takes over at {self.V_set:.4g} V")
             else:
                 self._msgs.append(f"charge path closed at t = {t_event:.6g} s: terminal voltage"
-                                  f" {vt1:.4g} V fell to V_rec = {p['V_rec']:g} V")
+                                  f" {vt1:.4g} V fell to V_rec = {p['V_rec']:g} V, and closed it is"
+                                  f" {vtc1:.4g} V, below V_max = {p['V_max']:g} V")
 
     def _account(self, h, r, vm, wm, U, i_in):
         """Energy of one accepted piece, every power at the midpoint state."""

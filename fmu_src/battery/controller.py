@@ -3,7 +3,7 @@
 Charge path (BMS): closed while charging; it opens when the battery's terminal voltage
 reaches V_max (the chemistry's charge termination) and closes again only when the
 terminal voltage has fallen to V_rec < V_max (hysteresis: a full battery is not
-topped up again and again). The auxiliary load has a low-voltage disconnect: off
+topped up again and again) and closing would not put it over V_max at once. The auxiliary load has a low-voltage disconnect: off
 below V_lvd, on again above V_lvd_on.
 
 Dump chopper: while the charge path is open it takes the rectifier's current so that
@@ -60,11 +60,21 @@ def duty(v_bus, i_dump, R_dump):
     return 0.0 if v_bus <= 0.0 else min(1.0, i_dump * R_dump / v_bus)
 
 
-def charge_path_next(closed, v_t, V_max, V_rec):
-    """BMS: whether the charge path is closed after seeing terminal voltage v_t [V]."""
+def charge_path_next(closed, v_t, v_t_closed, V_max, V_rec):
+    """BMS: whether the charge path is closed after seeing terminal voltage v_t [V].
+
+    Closed, it stays closed while v_t < V_max. Open, it closes once v_t has fallen to
+    V_rec and the terminal voltage the closed path would give at this instant,
+    v_t_closed (the same state, the switch on), is below V_max: a path that would at
+    once be over the limit stays open. Without that second condition a battery pulled
+    below V_rec by its load while the bus stands above V_max (a rectifier pulse held
+    up by the chopper) is switched on and off at every located piece while the pulse
+    lasts (a Zeno chatter bounded only by the halving: docs/battery.md). With it the
+    path recloses when the bus has come down, i.e. between pulses.
+    """
     if closed:
         return v_t < V_max
-    return v_t <= V_rec
+    return v_t <= V_rec and v_t_closed < V_max
 
 
 def aux_next(on, v_t, V_lvd, V_lvd_on):

@@ -311,7 +311,7 @@ static void advance(Circuit *c, StepLog *events, int slot, double h, int depth) 
     const double *ib = r->t.i_b, *vt = r->t.v_t;
     double U = ocv_U_oc(s->soc);
     double i_in = s->i_in, Vs = s->V_set;
-    double v1, w1, vm, wm, soc1, U1, vt1, t_event;
+    double v1, w1, vm, wm, soc1, U1, vt1, vtc1, t_event;
     int closed1, aux1, mode1, changed;
 
     v1 = u->phi[0][0] * v0 + u->phi[0][1] * w0 + u->gam[0][0] * U + u->gam[0][1] * i_in
@@ -324,11 +324,17 @@ static void advance(Circuit *c, StepLog *events, int slot, double h, int depth) 
     /* switching conditions at the end of the piece */
     U1 = ocv_U_oc(soc1);
     vt1 = vt[0] * v1 + vt[1] * w1 + vt[2] * U1;
-    closed1 = controller_charge_path_next(s->closed, vt1, p->V_max, p->V_rec);
     aux1 = s->aux_on;
     if (c->G_aux_on > 0.0) {
         aux1 = controller_aux_next(s->aux_on, vt1, p->V_lvd, p->V_lvd_on);
     }
+    if (s->closed) {
+        vtc1 = vt1;
+    } else {    /* the terminal voltage with the path closed (and the aux switch as it will be) */
+        const double *vc = c->rows[regime_index(1, aux1, DUMP_OFF)].t.v_t;
+        vtc1 = vc[0] * v1 + vc[1] * w1 + vc[2] * U1;
+    }
+    closed1 = controller_charge_path_next(s->closed, vt1, vtc1, p->V_max, p->V_rec);
     mode1 = controller_dump_mode(v1, !s->closed, Vs, p->R_slope, p->R_dump);
     changed = closed1 != s->closed || aux1 != s->aux_on || mode1 != mode;
     if (changed && depth < CIRCUIT_MAX_DEPTH) {
@@ -360,7 +366,8 @@ static void advance(Circuit *c, StepLog *events, int slot, double h, int depth) 
                       py_fmt(t_event), py_fmt(vt1), py_fmt(p->V_max), py_fmt(soc1), py_fmt(s->V_set));
         } else {
             log_event(events, "charge path closed at t = %.6g s: terminal voltage %.4g V fell to"
-                      " V_rec = %g V", py_fmt(t_event), py_fmt(vt1), py_fmt(p->V_rec));
+                      " V_rec = %g V, and closed it is %.4g V, below V_max = %g V", py_fmt(t_event),
+                      py_fmt(vt1), py_fmt(p->V_rec), py_fmt(vtc1), py_fmt(p->V_max));
         }
     }
 }

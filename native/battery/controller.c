@@ -46,12 +46,13 @@ double controller_setpoint(int latch, double v_t_open, double V_dump) {
 }
 
 /* controller.charge_path_next: a closed path opens when v_t reaches V_max; an open
- * one closes when v_t has fallen to V_rec. */
-int controller_charge_path_next(int closed, double v_t, double V_max, double V_rec) {
+ * one closes when v_t has fallen to V_rec and v_t_closed, the terminal voltage the
+ * closed path would give at this instant, is below V_max. */
+int controller_charge_path_next(int closed, double v_t, double v_t_closed, double V_max, double V_rec) {
     if (closed) {
         return v_t < V_max;
     }
-    return v_t <= V_rec;
+    return v_t <= V_rec && v_t_closed < V_max;
 }
 
 /* controller.aux_next: the load stays on above V_lvd; off, it comes back at V_lvd_on. */

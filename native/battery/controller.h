@@ -19,8 +19,9 @@ void controller_dump_affine(int mode, double R_slope, double R_dump, double *g, 
 /* controller.setpoint: the chopper setpoint [V] chosen when the charge path opens. */
 double controller_setpoint(int latch, double v_t_open, double V_dump);
 
-/* controller.charge_path_next: whether the charge path is closed after seeing v_t [V]. */
-int controller_charge_path_next(int closed, double v_t, double V_max, double V_rec);
+/* controller.charge_path_next: whether the charge path is closed after seeing v_t [V];
+ * v_t_closed [V]: the terminal voltage at the same state with the path closed. */
+int controller_charge_path_next(int closed, double v_t, double v_t_closed, double V_max, double V_rec);
 
 /* controller.aux_next: whether the auxiliary load is on after seeing v_t [V]. */
 int controller_aux_next(int on, double v_t, double V_lvd, double V_lvd_on);
