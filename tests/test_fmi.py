@@ -220,9 +220,10 @@ def test_energy_audit_holds_up_to_the_largest_accepted_load(spehsa_fmu, R_load):
     E_mech = E_elec + E_loss + E_stored within 0.1 % of E_mech over 3 s of a 10 mm, 1 Hz
     sine. (Far above 1e9 the electrical pole is so fast that the audit drifts, which is
     why larger values are refused.)"""
-    from harness.drive import drive, sine
+    from harness.drive import drive
+    from harness.motion import Sine
     names = ("E_mech", "E_elec", "E_loss", "E_stored")
-    r = drive(sine(0.01, 1.0, 0.02), 3.0, 1e-3, params={"load_mode": 1}, outputs=names,
+    r = drive(Sine(0.01, 1.0, 0.02), 3.0, 1e-3, params={"load_mode": 1}, outputs=names,
               inputs={"R_load": R_load}, fmu=spehsa_fmu, name="audit")
     e_mech = r["E_mech"][-1]
     # a floor even on open terminals: the Coulomb friction on the generator shaft alone
@@ -282,12 +283,14 @@ def test_long_step_is_warned_once(spehsa_fmu):
 
 def test_input_ranges_are_declared_where_the_slaves_check_them():
     """A host sees in the model description the input ranges the slaves enforce:
-    SpEhsa R_load in [0, 1e9] (0 itself refused, see above), v_bus >= 0; BatteryCircuit
-    i_in >= 0 (the bridge only delivers current)."""
-    from fmu_src.SpEhsa import R_LOAD_MAX
+    SpEhsa R_load in [0, 1e9] (0 itself refused, see above), v_bus in [0, 1 kV], x in
+    [-1, 2] m and v in [-100, 100] m/s (the physical envelope, docs/hosts.md "Error
+    rules"); BatteryCircuit i_in >= 0 (the bridge only delivers current)."""
+    from fmu_src.SpEhsa import R_LOAD_MAX, V_BUS_MAX, V_MAX, X_MAX, X_MIN
     spehsa = {v.name: v for v in read_model_description(str(build.FMUS / "SpEhsa.fmu")).modelVariables}
     assert float(spehsa["R_load"].min) == 0.0 and float(spehsa["R_load"].max) == R_LOAD_MAX
-    assert float(spehsa["v_bus"].min) == 0.0 and spehsa["v_bus"].max is None
-    assert spehsa["x"].min is None and spehsa["v"].max is None     # any stroke, any speed
+    assert float(spehsa["v_bus"].min) == 0.0 and float(spehsa["v_bus"].max) == V_BUS_MAX == 1e3
+    assert (float(spehsa["x"].min), float(spehsa["x"].max)) == (X_MIN, X_MAX) == (-1.0, 2.0)
+    assert (float(spehsa["v"].min), float(spehsa["v"].max)) == (-V_MAX, V_MAX) == (-100.0, 100.0)
     bat = {v.name: v for v in read_model_description(str(build.FMUS / "BatteryCircuit.fmu")).modelVariables}
     assert float(bat["i_in"].min) == 0.0

@@ -18,19 +18,21 @@ measure when the crest factor exceeds 9, as for a single shock). a is the vertic
 acceleration of the sprung mass at its centre of gravity (bike ``a_body``).
 """
 
-import csv
 
 import numpy as np
 
+from fmu_src.road.params import DEFAULTS as ROAD_DEFAULTS
 from harness import iso2631, options, plots, sweep, system
 from harness.errors import UserError
 from harness.report import FAILED, Section
+from harness.tables import write_csv
+from harness.units import kmh_to_ms
 
 NAME = "fig17"
 TITLE = "Fig. 17: sprung-mass acceleration over a point obstacle, EHSA vs oil damper"
 
 SPEED = 30.0       # km/h, assumed
-X_OBSTACLE = 2.0   # m
+X_OBSTACLE = ROAD_DEFAULTS["x_obstacle"]   # m, RoadProfile default
 PRE, POST = 0.2, 3.0
 #: s; the rear wheel's impact makes a spike in a_body (the SP-EHSA's inerter couples the
 #: wheel's acceleration into the body) that the Jacobi coupling's force extrapolation
@@ -48,7 +50,7 @@ def obstacle_run(task):
     """One crossing of the cleat; ``task``: speed, rear_damper (0 EHSA, 1 oil), step."""
     speed = float(task["speed"])
     h = float(task.get("step", STEP))
-    t_front = X_OBSTACLE / (speed / 3.6)
+    t_front = X_OBSTACLE / kmh_to_ms(speed)
     t_end = t_front + POST
     over = {"road": {"mode": 2, "speed": speed, "x_obstacle": X_OBSTACLE},
             "bike": {"rear_damper": int(task["rear_damper"])}}
@@ -111,9 +113,7 @@ def run(args, out):
     ax[1][0].set_xlabel("time since the front wheel reaches the obstacle [s]")
     ax[1][0].legend()
     sec.figures.append(plots.save(fig, out / "fig17.png"))
-    with open(out / "fig17_curves.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["t_since_front_s", "a_ehsa_mps2", "a_oil_mps2", "x_ehsa_m", "x_oil_m"])
-        for row in zip(ehsa["t"] - ehsa["t_front"], ehsa["a"], oil["a"], ehsa["x"], oil["x"]):
-            w.writerow([f"{q:.9g}" for q in row])
+    write_csv(out / "fig17_curves.csv", ["t_since_front_s", "a_ehsa_mps2", "a_oil_mps2", "x_ehsa_m", "x_oil_m"],
+              ([f"{q:.9g}" for q in row]
+               for row in zip(ehsa["t"] - ehsa["t_front"], ehsa["a"], oil["a"], ehsa["x"], oil["x"])))
     return sec
