@@ -342,8 +342,8 @@ CATALOGUE = (
       "math.log2(norm / 5.4)",
       "scaling and squaring to Higham's theta_13 = 5.4 with a (6,6) Pade approximant"),
     M("numerics-expm-squaring-off-by-one", "fmu_src/numerics/linalg.py",
-      "    for _ in range(s):\n        e = matmul(e, e)",
-      "    for _ in range(s - 1):\n        e = matmul(e, e)",
+      "    for _ in range(s):\n        e = _lin(1.0, matmul(e, e), 2.0, e)",
+      "    for _ in range(s - 1):\n        e = _lin(1.0, matmul(e, e), 2.0, e)",
       "one squaring too few: exp(A/2) for every scaled matrix"),
 )
 del M
