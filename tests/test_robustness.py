@@ -102,7 +102,7 @@ def test_refused_parameter_then_free_200_instances():
     assert_clean(rc, out, err)
     assert "refused 20" in out
     # FMPy's default logger prints what the FMU logged: the reason, once per refusal
-    assert out.count("[ERROR] parameters refused: stroke = 0.0 m is out of range: must be > 0") == 20
+    assert out.count("[ERROR] parameters refused: stroke = 0.0 m is out of range: must be >= 0.001") == 20
 
 
 def test_bad_state_blobs_are_refused_and_the_host_survives():
@@ -244,3 +244,63 @@ def test_a_later_release_goes_after_every_released_variable():
 
     names = [d.name for d in Later.declarations()]
     assert names[:-1] == PINNED["SpEhsa"].split() and names[-1] == "new_param"
+
+
+# ---------------------------------------------------------------- 3. divergence is loud
+def test_a_diverging_coupled_system_fails_instead_of_printing_1e30():
+    """FMPy's simulate_ssp on the SSP at its default 10 ms step used to finish "OK"
+    with F = 1.7e30 N and x_shock = 4.9e24 m: the Jacobi loop through the belt diverges
+    at that step. Now a doStep is refused (fmi2Discard) and FMPy raises; at 1 ms the
+    same system runs through with every force below 200 kg at 50 g (1e5 N, a tenth of
+    the envelope; the start from the table's x = 20 mm, not the sag, gives 29 kN)."""
+    rc, out, err = run_child("""
+        from fmpy.ssp.simulation import simulate_ssp
+        ssp = {root!r} + "/systems/MotorcycleEhsa.ssp"
+        try:
+            r = simulate_ssp(ssp, stop_time=1.0, step_size=1e-2)
+            print("finished", float(abs(r["absorber.F"]).max()))
+        except Exception as e:
+            print("raised:", e)
+        r = simulate_ssp(ssp, stop_time=0.3, step_size=1e-3)
+        print("fine", float(abs(r["absorber.F"]).max()), float(abs(r["bike.x_shock"]).max()))
+    """.replace("{root!r}", repr(str(ROOT))))
+    assert_clean(rc, out, err)
+    assert "raised:" in out and "discard" in out.lower(), out[-2000:]
+    line = [ln for ln in out.splitlines() if ln.startswith("fine")][0]
+    F_max, x_max = map(float, line.split()[1:])
+    assert F_max < 1e5 and x_max < 0.05
+
+
+# ---------------------------------------------------------------- 1. pools, exit
+def test_refusals_in_a_process_pool_and_at_exit():
+    """Workers of a process pool that meet refusals (start value v_bus = inf with
+    load_mode 2, crashed at exit before; a refused parameter never freed; a truncated
+    blob) return their results, and each process exits cleanly without freeing its
+    instances."""
+    rc, out, err = run_child("""
+        from concurrent.futures import ProcessPoolExecutor
+        def task(k):
+            d, md, vr, types = open_fmu("SpEhsa" if k % 2 else "BatteryCircuit")
+            f = new(d, md, k)
+            f.setupExperiment(startTime=0.0); f.enterInitializationMode()
+            if md.coSimulation.modelIdentifier == "SpEhsa":
+                setv(f, vr, types, "load_mode", 2); setv(f, vr, types, "v_bus", float("inf"))
+            else:
+                setv(f, vr, types, "V_rec", 20.0)
+            st = status_of(f.exitInitializationMode)
+            g = new(d, md, 1000 + k)
+            g.setupExperiment(startTime=0.0); g.enterInitializationMode(); g.exitInitializationMode()
+            g.doStep(0.0, 1e-3)
+            blob = bytes(g.serializeFMUstate(g.getFMUstate()))
+            s2 = status_of(g.setFMUstate, g.deSerializeFMUstate(blob[:7]))
+            gc.collect()
+            return (k, st, s2)                  # nothing freed: the worker exits so
+        if __name__ == "__main__":
+            with ProcessPoolExecutor(2) as pool:
+                results = sorted(pool.map(task, range(8)))
+            assert all(st == 4 and s2 == 4 for _, st, s2 in results), results
+            print("pool ok", len(results))
+            task(99)                            # and this process exits with them alive
+    """)
+    assert_clean(rc, out, err)
+    assert "pool ok 8" in out

@@ -241,6 +241,8 @@ class PhysicsSlave(Fmi2Slave):
     # ------------------------------------------------------------------ stepping
     def snapshot(self):
         """The physics' STATE values (containers copied), to restore a refused step."""
+        if self._snap is None:
+            return ()
         values = self._snap(self.physics)
         if len(self.STATE) == 1:
             values = (values,)
