@@ -158,6 +158,7 @@ def _outputs(model):
 
 
 def max_rel_diff(a, b):
+    """max |a - b| relative to the larger of |a|, |b| at the same step (0 when equal)."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     scale = np.maximum(np.maximum(np.abs(a), np.abs(b)), 1e-300)
     return float(np.max(np.abs(a - b) / scale))
@@ -176,6 +177,106 @@ def test_battery_equals_the_python_fmu(case):
         assert len(got) == len(ref)
         for name in outs:
             assert max_rel_diff(got[name], ref[name]) == 0.0, (case, fmi, name)
+
+
+# ------------------------------------------------------------------ SpEhsa, and the pair
+
+def _stroke_sine(amp, f, offset=0.02):
+    return lambda t: offset + amp * np.sin(2 * np.pi * f * t)
+
+
+def _stroke_triangle(amp, f, offset=0.02):
+    return lambda t: offset + amp * (2.0 / np.pi) * np.arcsin(np.sin(2 * np.pi * f * t))
+
+
+def _spehsa_cases():
+    """name -> (parameters, stroke x(t), R_load, v_bus, steps, check on the Python run)"""
+    moved = lambda r: np.max(np.abs(r["E_mech"])) > 0.1  # noqa: E731
+    return {
+        "sine, resistors by direction": ({"load_mode": 0}, _stroke_sine(0.01, 1.0), 5.0, 12.0, 2000, moved),
+        "sine, 5 Ohm": ({"load_mode": 1}, _stroke_sine(0.01, 1.0), 5.0, 12.0, 2000,
+                        lambda r: r["E_elec"][-1] > 0.5),
+        "sine 3 Hz, 2 Ohm": ({"load_mode": 1}, _stroke_sine(0.008, 3.0), 2.0, 12.0, 1500,
+                             lambda r: r["E_elec"][-1] > 0.5),
+        "triangle, 10 Ohm": ({"load_mode": 1}, _stroke_triangle(0.01, 1.0), 10.0, 12.0, 2000,
+                             lambda r: r["E_elec"][-1] > 0.1),
+        "short circuit": ({"load_mode": 1}, _stroke_sine(0.01, 1.0), 1e-3, 12.0, 1500,
+                          lambda r: r["E_copper"][-1] > 0.5 * r["E_mech"][-1] > 0.0),
+        "open circuit": ({"load_mode": 1}, _stroke_sine(0.01, 1.0), 1e9, 12.0, 1500,
+                         lambda r: abs(r["E_elec"][-1]) < 1e-6 and moved(r)),
+        # the belt inside its free play (|d| < backlash/2) part of the time, loaded the rest
+        "backlash 2 mm": ({"load_mode": 1, "backlash": 0.002}, _stroke_sine(0.01, 2.0), 5.0, 12.0, 1500,
+                          lambda r: 0.05 < np.mean(np.abs(r["d_belt"]) < 0.001) < 0.95),
+        "end stops": ({"load_mode": 1}, _stroke_sine(0.026, 1.0), 5.0, 12.0, 2000,
+                      lambda r: r["stop_hits"][-1] >= 2 and np.max(np.abs(r["F_stop"])) > 100.0),
+        # 0.38 m/s peak, above the dead band (0.20 m/s at 12 V): conducting and blocking
+        "bridge onto 12 V": ({"load_mode": 2}, _stroke_sine(0.012, 5.0), 5.0, 12.0, 1500,
+                             lambda r: r["i_dc"].max() > 10.0
+                             and 0.05 < np.mean(r["i_dc"] < 1e-3 * r["i_dc"].max()) < 0.95),
+    }
+
+
+def _drive_spehsa(path, fmi, params, x_fn, R_load, v_bus, n, h=1e-3):
+    """doStep(k h, h) with the chord velocity; every output after every step."""
+    host = Host("SpEhsa", fmi, path=path)
+    outs = _outputs("SpEhsa")
+    x = x_fn(np.arange(n + 1) * h)
+    host.init(**params, x=float(x[0]), v=float((x[1] - x[0]) / h), R_load=R_load, v_bus=v_bus)
+    rows = []
+    for k in range(n):
+        host.set(x=float(x[k]), v=float((x[k + 1] - x[k]) / h), R_load=R_load, v_bus=v_bus)
+        host.step(k * h, h)
+        rows.append([host.get(o) for o in outs])
+    host.free()
+    return {o: np.array([r[j] for r in rows]) for j, o in enumerate(outs)}
+
+
+def _drive_pair(spehsa, battery, fmi, x_fn, n, h=1e-3):
+    """SpEhsa (load_mode 2) on BatteryCircuit, Gauss-Seidel: the absorber steps on the
+    bus voltage of the last step, the battery on the absorber's i_dc of this one."""
+    a = Host("SpEhsa", fmi, path=spehsa, name="absorber")
+    b = Host("BatteryCircuit", fmi, path=battery, name="battery")
+    x = x_fn(np.arange(n + 1) * h)
+    b.init(soc0=0.999)
+    v_bus = b.get("v_bus")
+    a.init(load_mode=2, x=float(x[0]), v=float((x[1] - x[0]) / h), v_bus=v_bus)
+    rows = []
+    for k in range(n):
+        a.set(x=float(x[k]), v=float((x[k + 1] - x[k]) / h), v_bus=v_bus)
+        a.step(k * h, h)
+        b.set(i_in=a.get("i_dc"))
+        b.step(k * h, h)
+        v_bus = b.get("v_bus")
+        rows.append([a.get(o) for o in _outputs("SpEhsa")] + [b.get(o) for o in _outputs("BatteryCircuit")])
+    a.free()
+    b.free()
+    names = [f"SpEhsa.{o}" for o in _outputs("SpEhsa")] + [f"BatteryCircuit.{o}" for o in _outputs("BatteryCircuit")]
+    return {o: np.array([r[j] for r in rows]) for j, o in enumerate(names)}
+
+
+if "SpEhsa" in native_build.MODELS:
+    @pytest.mark.parametrize("case", list(_spehsa_cases()))
+    def test_spehsa_equals_the_python_fmu(case):
+        """Both FMI versions against the Python FMU, every output at every step, max
+        relative difference <= 1e-9 (the C mirrors the Python operation for operation)."""
+        params, x_fn, R_load, v_bus, n, check = _spehsa_cases()[case]
+        ref = _drive_spehsa(FMUS / "SpEhsa.fmu", 2, params, x_fn, R_load, v_bus, n)
+        assert check(ref), f"{case}: the Python FMU did not reach the regime the case is named for"
+        for fmi in (2, 3):
+            got = _drive_spehsa(None, fmi, params, x_fn, R_load, v_bus, n)
+            for name in ref:
+                assert max_rel_diff(got[name], ref[name]) <= 1e-9, (case, fmi, name)
+
+    def test_spehsa_on_the_battery_equals_the_python_pair():
+        """load_mode 2 on BatteryCircuit through the cut-off, both native against both
+        Python FMUs: every output of both, <= 1e-9."""
+        ref = _drive_pair(FMUS / "SpEhsa.fmu", FMUS / "BatteryCircuit.fmu", 2, _stroke_sine(0.012, 5.0), 1500)
+        assert ref["BatteryCircuit.cutoffs"][-1] == 1 and ref["BatteryCircuit.i_dump"].max() > 10.0
+        for fmi in (2, 3):
+            got = _drive_pair(native_fmu("SpEhsa", fmi), native_fmu("BatteryCircuit", fmi), fmi,
+                              _stroke_sine(0.012, 5.0), 1500)
+            for name in ref:
+                assert max_rel_diff(got[name], ref[name]) <= 1e-9, (fmi, name)
 
 
 # ------------------------------------------------------------------ a small FMPy host
