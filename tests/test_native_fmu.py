@@ -653,6 +653,23 @@ def _macho_exports(data):
     return {cputype: names}
 
 
+def _macho_slices(data):
+    """{cputype: [load command ids]} of a thin or universal 64-bit Mach-O."""
+    if struct.unpack_from(">I", data)[0] == 0xCAFEBABE:
+        out = {}
+        for i in range(struct.unpack_from(">I", data, 4)[0]):
+            _, _, off, size, _ = struct.unpack_from(">iIIII", data, 8 + 20 * i)
+            out.update(_macho_slices(data[off:off + size]))
+        return out
+    _, cputype, _, _, ncmds = struct.unpack_from("<IiIII", data)
+    off, cmds = 32, []
+    for _ in range(ncmds):
+        cmd, size = struct.unpack_from("<II", data, off)
+        cmds.append(cmd)
+        off += size
+    return {cputype: cmds}
+
+
 @pytest.mark.parametrize("model", MODELS)
 def test_aarch64_and_macos_binaries_export_every_fmi_function(model):
     for fmi in (2, 3):
@@ -673,6 +690,11 @@ def test_aarch64_and_macos_binaries_export_every_fmi_function(model):
         assert set(slices) == {0x01000007, 0x0100000C}       # CPU_TYPE_X86_64, CPU_TYPE_ARM64
         for cpu, names in slices.items():
             assert need <= names, (cpu, sorted(need - names))
+        # Apple Silicon loads no unsigned code: the arm64 image carries its (ad-hoc)
+        # LC_CODE_SIGNATURE, in the universal binary too
+        for data in ([_binary(model, 2, "darwin64", ".dylib")] if fmi == 2
+                     else [_binary(model, 3, "aarch64-darwin", ".dylib")]):
+            assert 0x1D in _macho_slices(data)[0x0100000C]
 
 
 @pytest.mark.parametrize("model", MODELS)
