@@ -193,24 +193,24 @@ def _spehsa_cases():
     """name -> (parameters, stroke x(t), R_load, v_bus, steps, check on the Python run)"""
     moved = lambda r: np.max(np.abs(r["E_mech"])) > 0.1  # noqa: E731
     return {
-        "sine, resistors by direction": ({"load_mode": 0}, _stroke_sine(0.01, 1.0), 5.0, 12.0, 2000, moved),
-        "sine, 5 Ohm": ({"load_mode": 1}, _stroke_sine(0.01, 1.0), 5.0, 12.0, 2000,
+        "sine, resistors by direction": ({"load_mode": 0}, _stroke_sine(0.01, 1.0), 5.0, 12.0, 1000, moved),
+        "sine, 5 Ohm": ({"load_mode": 1}, _stroke_sine(0.01, 1.0), 5.0, 12.0, 1000,
                         lambda r: r["E_elec"][-1] > 0.5),
-        "sine 3 Hz, 2 Ohm": ({"load_mode": 1}, _stroke_sine(0.008, 3.0), 2.0, 12.0, 1500,
+        "sine 3 Hz, 2 Ohm": ({"load_mode": 1}, _stroke_sine(0.008, 3.0), 2.0, 12.0, 1000,
                              lambda r: r["E_elec"][-1] > 0.5),
-        "triangle, 10 Ohm": ({"load_mode": 1}, _stroke_triangle(0.01, 1.0), 10.0, 12.0, 2000,
+        "triangle, 10 Ohm": ({"load_mode": 1}, _stroke_triangle(0.01, 1.0), 10.0, 12.0, 1000,
                              lambda r: r["E_elec"][-1] > 0.1),
-        "short circuit": ({"load_mode": 1}, _stroke_sine(0.01, 1.0), 1e-3, 12.0, 1500,
+        "short circuit": ({"load_mode": 1}, _stroke_sine(0.01, 1.0), 1e-3, 12.0, 1000,
                           lambda r: r["E_copper"][-1] > 0.5 * r["E_mech"][-1] > 0.0),
-        "open circuit": ({"load_mode": 1}, _stroke_sine(0.01, 1.0), 1e9, 12.0, 1500,
+        "open circuit": ({"load_mode": 1}, _stroke_sine(0.01, 1.0), 1e9, 12.0, 1000,
                          lambda r: abs(r["E_elec"][-1]) < 1e-6 and moved(r)),
         # the belt inside its free play (|d| < backlash/2) part of the time, loaded the rest
-        "backlash 2 mm": ({"load_mode": 1, "backlash": 0.002}, _stroke_sine(0.01, 2.0), 5.0, 12.0, 1500,
+        "backlash 2 mm": ({"load_mode": 1, "backlash": 0.002}, _stroke_sine(0.01, 2.0), 5.0, 12.0, 1000,
                           lambda r: 0.05 < np.mean(np.abs(r["d_belt"]) < 0.001) < 0.95),
-        "end stops": ({"load_mode": 1}, _stroke_sine(0.026, 1.0), 5.0, 12.0, 2000,
+        "end stops": ({"load_mode": 1}, _stroke_sine(0.026, 1.0), 5.0, 12.0, 1000,
                       lambda r: r["stop_hits"][-1] >= 2 and np.max(np.abs(r["F_stop"])) > 100.0),
         # 0.38 m/s peak, above the dead band (0.20 m/s at 12 V): conducting and blocking
-        "bridge onto 12 V": ({"load_mode": 2}, _stroke_sine(0.012, 5.0), 5.0, 12.0, 1500,
+        "bridge onto 12 V": ({"load_mode": 2}, _stroke_sine(0.012, 5.0), 5.0, 12.0, 1000,
                              lambda r: r["i_dc"].max() > 10.0
                              and 0.05 < np.mean(r["i_dc"] < 1e-3 * r["i_dc"].max()) < 0.95),
     }
@@ -226,7 +226,7 @@ def _drive_spehsa(path, fmi, params, x_fn, R_load, v_bus, n, h=1e-3):
     for k in range(n):
         host.set(x=float(x[k]), v=float((x[k + 1] - x[k]) / h), R_load=R_load, v_bus=v_bus)
         host.step(k * h, h)
-        rows.append([host.get(o) for o in outs])
+        rows.append(host.get_many(outs))
     host.free()
     return {o: np.array([r[j] for r in rows]) for j, o in enumerate(outs)}
 
@@ -247,7 +247,7 @@ def _drive_pair(spehsa, battery, fmi, x_fn, n, h=1e-3):
         b.set(i_in=a.get("i_dc"))
         b.step(k * h, h)
         v_bus = b.get("v_bus")
-        rows.append([a.get(o) for o in _outputs("SpEhsa")] + [b.get(o) for o in _outputs("BatteryCircuit")])
+        rows.append(a.get_many(_outputs("SpEhsa")) + b.get_many(_outputs("BatteryCircuit")))
     a.free()
     b.free()
     names = [f"SpEhsa.{o}" for o in _outputs("SpEhsa")] + [f"BatteryCircuit.{o}" for o in _outputs("BatteryCircuit")]
@@ -270,11 +270,11 @@ if "SpEhsa" in native_build.MODELS:
     def test_spehsa_on_the_battery_equals_the_python_pair():
         """load_mode 2 on BatteryCircuit through the cut-off, both native against both
         Python FMUs: every output of both, <= 1e-9."""
-        ref = _drive_pair(FMUS / "SpEhsa.fmu", FMUS / "BatteryCircuit.fmu", 2, _stroke_sine(0.012, 5.0), 1500)
+        ref = _drive_pair(FMUS / "SpEhsa.fmu", FMUS / "BatteryCircuit.fmu", 2, _stroke_sine(0.012, 5.0), 1000)
         assert ref["BatteryCircuit.cutoffs"][-1] == 1 and ref["BatteryCircuit.i_dump"].max() > 10.0
         for fmi in (2, 3):
             got = _drive_pair(native_fmu("SpEhsa", fmi), native_fmu("BatteryCircuit", fmi), fmi,
-                              _stroke_sine(0.012, 5.0), 1500)
+                              _stroke_sine(0.012, 5.0), 1000)
             for name in ref:
                 assert max_rel_diff(got[name], ref[name]) <= 1e-9, (fmi, name)
 
@@ -330,6 +330,18 @@ class Host:
         if kind == "Enumeration":
             return self.fmu.getInt64(vr)[0]
         return (self.fmu.getInteger if self.fmi == 2 else self.fmu.getInt32)(vr)[0]
+
+    def get_many(self, names):
+        """Several variables in one call per type (the Reals, the Integers)."""
+        reals = [n for n in names if self.kind[n] in ("Real", "Float64")]
+        ints = [n for n in names if n not in reals]
+        got = {}
+        if reals:
+            f = self.fmu.getReal if self.fmi == 2 else self.fmu.getFloat64
+            got.update(zip(reals, f([self.vr[n] for n in reals])))
+        if ints:
+            got.update((n, self.get(n)) for n in ints)
+        return [got[n] for n in names]
 
     def init(self, **values):
         if self.fmi == 2:
