@@ -1,6 +1,10 @@
-"""Physics facts that the mutation catalogue (mutation/catalogue.py) found unguarded:
-each test states a hand value, an analytic limit, an energy balance or an independent
-reference that one of the catalogue's bugs violates and no other test checked."""
+"""Physics facts that the mutation catalogue (mutation/catalogue.py) found unguarded or
+guarded only indirectly: each test states a hand value, an analytic limit, an energy
+balance or an independent reference that one of the catalogue's bugs violates.
+
+The friction law: a viscous term forgotten inside the regularisation band was caught
+only by a convergence-order test against the reference (the law's jump at omega_eps
+costs the order); its continuity and its oddness are checked here directly."""
 
 import pytest
 
