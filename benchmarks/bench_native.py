@@ -5,10 +5,10 @@ One *step* is what a co-simulation host does per communication step: fmi2SetReal
 the inputs, fmi2DoStep(k h, 1 ms), fmi2GetReal of the outputs
 (benchmarks/c_bench/fmi2_bench.c, compiled here with gcc -O2). Timed:
 
-- native BatteryCircuit (fmus/native/fmi2) and native Trivial (native/trivial, the
+- native SpEhsa and BatteryCircuit (fmus/native/fmi2) and native Trivial (native/trivial, the
   benchmark's baseline slave benchmarks/trivial/Trivial.py in C on the same glue,
   built here): the glue's share of a step is the Trivial figure;
-- the Python BatteryCircuit (fmus/BatteryCircuit.fmu) and the Python Trivial (built
+- the Python SpEhsa and BatteryCircuit (fmus/) and the Python Trivial (built
   here by harness.build) in the same host: pythonfmu FMUs need libpython preloaded,
   and every FMI call from a thread that is not a Python thread pays the interpreter's
   thread-state switch;
@@ -16,7 +16,8 @@ the inputs, fmi2DoStep(k h, 1 ms), fmi2GetReal of the outputs
   --tool=callgrind, the difference of a long and a short run, so the setup cancels).
 
 Inputs: i_in = 20 A + 10 A sin(2 pi t) for BatteryCircuit (charging, no cut-off);
-x = 20 mm + 10 mm sin(2 pi t), v = 0.0628 m/s sin(...) for Trivial. Figures are the
+x = 20 mm + 10 mm sin(2 pi t), v = 0.0628 m/s sin(...) for SpEhsa (load_mode 0, the
+default: R_comp / R_ext by direction) and Trivial. Figures are the
 median of the rounds (the machine is shared: medians, not minima, and both sides
 measured in the same run).
 
@@ -46,8 +47,9 @@ from harness import native_build  # noqa: E402
 HOST = ROOT / "benchmarks" / "c_bench" / "fmi2_bench.c"
 TRIVIAL_SCRIPT = ROOT / "benchmarks" / "trivial" / "Trivial.py"
 INPUTS = {"BatteryCircuit": {"i_in": (20.0, 10.0)},
+          "SpEhsa": {"x": (0.02, 0.01), "v": (0.0, 0.0628)},
           "Trivial": {"x": (0.02, 0.01), "v": (0.0, 0.0628)}}
-OUTPUTS = {"BatteryCircuit": ("v_bus", "soc", "E_in"), "Trivial": ("F",)}
+OUTPUTS = {"BatteryCircuit": ("v_bus", "soc", "E_in"), "SpEhsa": ("F",), "Trivial": ("F",)}
 
 
 def _unzip(fmu, where):
@@ -106,8 +108,10 @@ def main(argv=None):
         from harness.build import build_model
         trivial_py = build_model("Trivial", tmp / "python", script=str(TRIVIAL_SCRIPT), packages=())
         fmus = {("native", "BatteryCircuit"): ROOT / "fmus" / "native" / "fmi2" / "BatteryCircuit.fmu",
+                ("native", "SpEhsa"): ROOT / "fmus" / "native" / "fmi2" / "SpEhsa.fmu",
                 ("native", "Trivial"): trivial_native,
                 ("Python", "BatteryCircuit"): ROOT / "fmus" / "BatteryCircuit.fmu",
+                ("Python", "SpEhsa"): ROOT / "fmus" / "SpEhsa.fmu",
                 ("Python", "Trivial"): trivial_py}
         dirs = {k: _unzip(f, tmp / k[0]) for k, f in fmus.items()}
         print(f"us per step (set inputs + doStep 1 ms + get outputs), plain C host, median of {args.rounds}"
@@ -121,20 +125,21 @@ def main(argv=None):
                 print(f"  {kind:7s} {model:15s} failed (exit {e.returncode}; run tests/c_host/fmi2_host for its log)")
                 continue
             print(f"  {kind:7s} {model:15s} {res[kind, model]:9.3f} us")
-        for model in ("BatteryCircuit", "Trivial"):
+        for model in ("BatteryCircuit", "SpEhsa", "Trivial"):
             if ("Python", model) in res:
                 print(f"  Python / native, {model}: {res['Python', model] / res['native', model]:.0f}x")
-        print(f"  native BatteryCircuit / native Trivial: "
-              f"{res['native', 'BatteryCircuit'] / res['native', 'Trivial']:.2f}x")
+        for model in ("BatteryCircuit", "SpEhsa"):
+            print(f"  native {model} / native Trivial: {res['native', model] / res['native', 'Trivial']:.2f}x")
         if args.callgrind:
             if shutil.which("valgrind") is None:
                 print("--callgrind: valgrind not found")
                 return 1
             print("callgrind, instructions per step (Ir; difference of 6000- and 1000-step runs)")
-            irs = {m: callgrind_ir(exe, dirs["native", m], m) for m in ("BatteryCircuit", "Trivial")}
+            irs = {m: callgrind_ir(exe, dirs["native", m], m) for m in ("BatteryCircuit", "SpEhsa", "Trivial")}
             for m, ir in irs.items():
                 print(f"  native {m:15s} {ir:9.0f} Ir")
-            print(f"  BatteryCircuit / Trivial: {irs['BatteryCircuit'] / irs['Trivial']:.2f}x")
+            for m in ("BatteryCircuit", "SpEhsa"):
+                print(f"  {m} / Trivial: {irs[m] / irs['Trivial']:.2f}x")
     return 0
 
 

@@ -49,6 +49,7 @@ OUT = ROOT / "fmus" / "native"
 #: config.h and model.c; the slave class's module under fmu_src or benchmarks)
 MODELS = {
     "BatteryCircuit": (("battery",), "fmu_src.BatteryCircuit"),
+    "SpEhsa": (("sp_ehsa", "numerics"), "fmu_src.SpEhsa"),
 }
 #: built on demand, not committed: the benchmark's baseline (benchmarks/bench_native.py)
 BENCH_MODELS = {
@@ -57,9 +58,7 @@ BENCH_MODELS = {
 #: model.c and config.h written, the physics not yet complete: tables generated and
 #: model.c compiled by the tests, no FMU built (moves to MODELS when the physics passes
 #: its tests)
-PENDING = {
-    "SpEhsa": (("sp_ehsa", "numerics"), "fmu_src.SpEhsa"),
-}
+PENDING = {}
 _SPECS = {**MODELS, **BENCH_MODELS, **PENDING}
 #: module constants of a slave (its input and envelope bounds) that its model.c uses,
 #: written into variables.h as MODEL_<name>

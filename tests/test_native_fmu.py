@@ -4,9 +4,12 @@ against the Python FMUs and against what a user of a C FMU expects.
 - the model descriptions agree with the Python FMU's variable by variable, and the C
   tables are generated from the same source (fresh);
 - the same input sequences through the Python FMU and the native FMI 2.0 and 3.0 FMUs
-  in FMPy give the same outputs: the C mirrors the Python operation for operation and
-  uses the same libm, so the claim is bit-identity (tolerance 0, every output, every
-  step), and each case asserts it reached the regime it is named for;
+  in FMPy give the same outputs (SpEhsa: sines and a triangle at several loads, short and
+  open circuit, backlash, end stops, the bridge, and SpEhsa feeding BatteryCircuit;
+  BatteryCircuit: charging, cut-off with both dump setpoints, the auxiliary load, long
+  steps): the C mirrors the Python operation for operation and uses the same libm, so
+  the claim is bit-identity (tolerance 0, every output, every step), and each case
+  asserts it reached the regime it is named for;
 - the error rules: a bad parameter or input is refused with fmi2Error / fmi3Error and
   one log line naming the variable, the value (as Python's repr writes it) and the
   allowed range, worded as the Python slave's, logged with debug logging off; the
@@ -20,7 +23,7 @@ against the Python FMUs and against what a user of a C FMU expects.
   gives the same numbers; the committed FMUs are what the sources build.
 """
 
-import ctypes
+import atexit
 import math
 import os
 import re
@@ -69,8 +72,7 @@ def test_c_tables_are_generated_from_the_slave_tables(model):
         f"variables.h/.c of {model} are stale: run `python -m harness build`")
 
 
-@pytest.mark.parametrize("model", sorted(native_build.PENDING))
-def test_pending_model_glue_compiles_against_the_physics_api(model, tmp_path):
+def _pending_model_glue_compiles_against_the_physics_api(model, tmp_path):
     """A model whose physics is in progress: its model.c and tables compile (gcc
     -Wall -Wextra -Werror) against the glue and the physics headers."""
     dirs = native_build._SPECS[model][0]
@@ -80,6 +82,11 @@ def test_pending_model_glue_compiles_against_the_physics_api(model, tmp_path):
                         f"-I{tmp_path}", f"-I{ROOT / 'native' / 'include'}", f"-I{ROOT / 'native' / 'src'}",
                         *[f"-I{ROOT / 'native' / d}" for d in dirs], str(ROOT / "native" / dirs[0] / f),
                         "-o", str(tmp_path / f"{f}.o")], check=True)
+
+
+if native_build.PENDING:
+    test_pending_model_glue_compiles_against_the_physics_api = pytest.mark.parametrize(
+        "model", sorted(native_build.PENDING))(_pending_model_glue_compiles_against_the_physics_api)
 
 
 def _python_variables(path):
@@ -257,29 +264,42 @@ def _drive_pair(spehsa, battery, fmi, x_fn, n, h=1e-3):
 if "SpEhsa" in native_build.MODELS:
     @pytest.mark.parametrize("case", list(_spehsa_cases()))
     def test_spehsa_equals_the_python_fmu(case):
-        """Both FMI versions against the Python FMU, every output at every step, max
-        relative difference <= 1e-9 (the C mirrors the Python operation for operation)."""
+        """Both FMI versions against the Python FMU, every output at every step: equal to
+        the last bit (the C mirrors the Python operation for operation; the project allows
+        1e-9 relative, none is needed)."""
         params, x_fn, R_load, v_bus, n, check = _spehsa_cases()[case]
         ref = _drive_spehsa(FMUS / "SpEhsa.fmu", 2, params, x_fn, R_load, v_bus, n)
         assert check(ref), f"{case}: the Python FMU did not reach the regime the case is named for"
         for fmi in (2, 3):
             got = _drive_spehsa(None, fmi, params, x_fn, R_load, v_bus, n)
             for name in ref:
-                assert max_rel_diff(got[name], ref[name]) <= 1e-9, (case, fmi, name)
+                assert max_rel_diff(got[name], ref[name]) == 0.0, (case, fmi, name)
 
     def test_spehsa_on_the_battery_equals_the_python_pair():
         """load_mode 2 on BatteryCircuit through the cut-off, both native against both
-        Python FMUs: every output of both, <= 1e-9."""
+        Python FMUs: every output of both, to the last bit."""
         ref = _drive_pair(FMUS / "SpEhsa.fmu", FMUS / "BatteryCircuit.fmu", 2, _stroke_sine(0.012, 5.0), 1000)
         assert ref["BatteryCircuit.cutoffs"][-1] == 1 and ref["BatteryCircuit.i_dump"].max() > 10.0
         for fmi in (2, 3):
             got = _drive_pair(native_fmu("SpEhsa", fmi), native_fmu("BatteryCircuit", fmi), fmi,
                               _stroke_sine(0.012, 5.0), 1000)
             for name in ref:
-                assert max_rel_diff(got[name], ref[name]) <= 1e-9, (fmi, name)
+                assert max_rel_diff(got[name], ref[name]) == 0.0, (fmi, name)
 
 
 # ------------------------------------------------------------------ a small FMPy host
+
+_EXTRACTED = {}
+
+
+def _extracted(path):
+    """The FMU extracted once per test session (removed at exit)."""
+    key = (str(path), os.stat(path).st_mtime_ns)
+    if key not in _EXTRACTED:
+        _EXTRACTED[key] = extract(str(path))
+        atexit.register(shutil.rmtree, _EXTRACTED[key], True)
+    return _EXTRACTED[key]
+
 
 class Host:
     """One native FMU instance through FMPy's low-level API, with its log captured."""
@@ -290,7 +310,7 @@ class Host:
         self.md = read_model_description(str(self.path))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.kind = {v.name: v.type for v in self.md.modelVariables}
-        self.dir = extract(str(self.path))
+        self.dir = _extracted(self.path)
         self.log = []
         cls = FMU2Slave if fmi == 2 else FMU3Slave
         self.fmu = cls(guid=guid or self.md.guid, unzipDirectory=self.dir,
@@ -357,7 +377,6 @@ class Host:
 
     def free(self):
         self.fmu.freeInstance()
-        shutil.rmtree(self.dir, ignore_errors=True)
 
 
 def _status(exc):
@@ -427,17 +446,31 @@ REFUSALS = {
 }
 
 
-def _refusal_log(path, fmi, scenario, logging_on):
-    h = Host("BatteryCircuit", fmi, logging_on=logging_on, path=path)
+SPEHSA_REFUSALS = {
+    "cross check K_i < K_gen": _init_with(K_i=0.01, K_gen=0.02),
+    "parameter out of range": _init_with(stroke=0.0, L_i=0.0),
+    "x NaN": _step_with([(0.0, 1e-3, {"x": float("nan")})]),
+    "x 1 m past the end stop": _step_with([(0.0, 1e-3, {"x": 1.5})]),
+    "v above 100 m/s": _step_with([(0.0, 1e-3, {"v": 150.0})]),
+    "R_load 0 in load_mode 1": _step_with([(0.0, 1e-3, {"R_load": 0.0})], load_mode=1),
+    "v_bus 2 kV in load_mode 2": _step_with([(0.0, 1e-3, {"v_bus": 2000.0})], load_mode=2),
+    "too many substeps": _step_with([(0.0, 100_001 * 1e-3, {})]),
+    # a bump rubber of 1e9 N/m half a metre deep: 5e8 N, outside +-1e6 N
+    "force leaves its envelope": _step_with([(0.0, 1e-3, {"x": 0.54, "v": 0.0})], k_stop=1e9),
+}
+
+
+def _refusal_log(path, fmi, scenario, logging_on, model="BatteryCircuit"):
+    h = Host(model, fmi, logging_on=logging_on, path=path)
     status = None
     try:
-        REFUSALS[scenario](h)
+        (REFUSALS if model == "BatteryCircuit" else SPEHSA_REFUSALS)[scenario](h)
     except FMICallException as e:
         status = e.status
     errors = h.messages(3)
-    v = h.get("v_bus") if h.fmi == 2 or status is not None else None
+    h.get_many(_outputs(model))       # readable after the refusal
     h.free()
-    return status, errors, v
+    return status, errors, None
 
 
 @pytest.mark.parametrize("scenario", list(REFUSALS))
@@ -450,6 +483,17 @@ def test_refusals_are_errors_worded_as_the_python_fmus(scenario):
     assert py_status in (2, 4) and len(py_errors) == 1, (py_status, py_errors)
     for fmi in (2, 3):
         status, errors, _ = _refusal_log(None, fmi, scenario, False)
+        assert status == 3, (fmi, status)
+        assert errors == py_errors, fmi
+
+
+@pytest.mark.parametrize("scenario", list(SPEHSA_REFUSALS))
+def test_spehsa_refusals_are_errors_worded_as_the_python_fmus(scenario):
+    """As for BatteryCircuit: Error, the Python FMU's message word for word, logging off."""
+    py_status, py_errors, _ = _refusal_log(FMUS / "SpEhsa.fmu", 2, scenario, True, "SpEhsa")
+    assert py_status in (2, 4) and len(py_errors) == 1, (py_status, py_errors)
+    for fmi in (2, 3):
+        status, errors, _ = _refusal_log(None, fmi, scenario, False, "SpEhsa")
         assert status == 3, (fmi, status)
         assert errors == py_errors, fmi
 
