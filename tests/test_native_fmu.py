@@ -4,9 +4,12 @@ against the Python FMUs and against what a user of a C FMU expects.
 - the model descriptions agree with the Python FMU's variable by variable, and the C
   tables are generated from the same source (fresh);
 - the same input sequences through the Python FMU and the native FMI 2.0 and 3.0 FMUs
-  in FMPy give the same outputs: the C mirrors the Python operation for operation and
-  uses the same libm, so the claim is bit-identity (tolerance 0, every output, every
-  step), and each case asserts it reached the regime it is named for;
+  in FMPy give the same outputs (SpEhsa: sines and a triangle at several loads, short and
+  open circuit, backlash, end stops, the bridge, and SpEhsa feeding BatteryCircuit;
+  BatteryCircuit: charging, cut-off with both dump setpoints, the auxiliary load, long
+  steps): the C mirrors the Python operation for operation and uses the same libm, so
+  the claim is bit-identity (tolerance 0, every output, every step), and each case
+  asserts it reached the regime it is named for;
 - the error rules: a bad parameter or input is refused with fmi2Error / fmi3Error and
   one log line naming the variable, the value (as Python's repr writes it) and the
   allowed range, worded as the Python slave's, logged with debug logging off; the
@@ -20,7 +23,7 @@ against the Python FMUs and against what a user of a C FMU expects.
   gives the same numbers; the committed FMUs are what the sources build.
 """
 
-import ctypes
+import atexit
 import math
 import os
 import re
@@ -69,8 +72,7 @@ def test_c_tables_are_generated_from_the_slave_tables(model):
         f"variables.h/.c of {model} are stale: run `python -m harness build`")
 
 
-@pytest.mark.parametrize("model", sorted(native_build.PENDING))
-def test_pending_model_glue_compiles_against_the_physics_api(model, tmp_path):
+def _pending_model_glue_compiles_against_the_physics_api(model, tmp_path):
     """A model whose physics is in progress: its model.c and tables compile (gcc
     -Wall -Wextra -Werror) against the glue and the physics headers."""
     dirs = native_build._SPECS[model][0]
@@ -80,6 +82,11 @@ def test_pending_model_glue_compiles_against_the_physics_api(model, tmp_path):
                         f"-I{tmp_path}", f"-I{ROOT / 'native' / 'include'}", f"-I{ROOT / 'native' / 'src'}",
                         *[f"-I{ROOT / 'native' / d}" for d in dirs], str(ROOT / "native" / dirs[0] / f),
                         "-o", str(tmp_path / f"{f}.o")], check=True)
+
+
+if native_build.PENDING:
+    test_pending_model_glue_compiles_against_the_physics_api = pytest.mark.parametrize(
+        "model", sorted(native_build.PENDING))(_pending_model_glue_compiles_against_the_physics_api)
 
 
 def _python_variables(path):
@@ -158,6 +165,7 @@ def _outputs(model):
 
 
 def max_rel_diff(a, b):
+    """max |a - b| relative to the larger of |a|, |b| at the same step (0 when equal)."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     scale = np.maximum(np.maximum(np.abs(a), np.abs(b)), 1e-300)
     return float(np.max(np.abs(a - b) / scale))
@@ -178,7 +186,120 @@ def test_battery_equals_the_python_fmu(case):
             assert max_rel_diff(got[name], ref[name]) == 0.0, (case, fmi, name)
 
 
+# ------------------------------------------------------------------ SpEhsa, and the pair
+
+def _stroke_sine(amp, f, offset=0.02):
+    return lambda t: offset + amp * np.sin(2 * np.pi * f * t)
+
+
+def _stroke_triangle(amp, f, offset=0.02):
+    return lambda t: offset + amp * (2.0 / np.pi) * np.arcsin(np.sin(2 * np.pi * f * t))
+
+
+def _spehsa_cases():
+    """name -> (parameters, stroke x(t), R_load, v_bus, steps, check on the Python run)"""
+    moved = lambda r: np.max(np.abs(r["E_mech"])) > 0.1  # noqa: E731
+    return {
+        "sine, resistors by direction": ({"load_mode": 0}, _stroke_sine(0.01, 1.0), 5.0, 12.0, 1000, moved),
+        "sine, 5 Ohm": ({"load_mode": 1}, _stroke_sine(0.01, 1.0), 5.0, 12.0, 1000,
+                        lambda r: r["E_elec"][-1] > 0.5),
+        "sine 3 Hz, 2 Ohm": ({"load_mode": 1}, _stroke_sine(0.008, 3.0), 2.0, 12.0, 1000,
+                             lambda r: r["E_elec"][-1] > 0.5),
+        "triangle, 10 Ohm": ({"load_mode": 1}, _stroke_triangle(0.01, 1.0), 10.0, 12.0, 1000,
+                             lambda r: r["E_elec"][-1] > 0.1),
+        "short circuit": ({"load_mode": 1}, _stroke_sine(0.01, 1.0), 1e-3, 12.0, 1000,
+                          lambda r: r["E_copper"][-1] > 0.5 * r["E_mech"][-1] > 0.0),
+        "open circuit": ({"load_mode": 1}, _stroke_sine(0.01, 1.0), 1e9, 12.0, 1000,
+                         lambda r: abs(r["E_elec"][-1]) < 1e-6 and moved(r)),
+        # the belt inside its free play (|d| < backlash/2) part of the time, loaded the rest
+        "backlash 2 mm": ({"load_mode": 1, "backlash": 0.002}, _stroke_sine(0.01, 2.0), 5.0, 12.0, 1000,
+                          lambda r: 0.05 < np.mean(np.abs(r["d_belt"]) < 0.001) < 0.95),
+        "end stops": ({"load_mode": 1}, _stroke_sine(0.026, 1.0), 5.0, 12.0, 1000,
+                      lambda r: r["stop_hits"][-1] >= 2 and np.max(np.abs(r["F_stop"])) > 100.0),
+        # 0.38 m/s peak, above the dead band (0.20 m/s at 12 V): conducting and blocking
+        "bridge onto 12 V": ({"load_mode": 2}, _stroke_sine(0.012, 5.0), 5.0, 12.0, 1000,
+                             lambda r: r["i_dc"].max() > 10.0
+                             and 0.05 < np.mean(r["i_dc"] < 1e-3 * r["i_dc"].max()) < 0.95),
+    }
+
+
+def _drive_spehsa(path, fmi, params, x_fn, R_load, v_bus, n, h=1e-3):
+    """doStep(k h, h) with the chord velocity; every output after every step."""
+    host = Host("SpEhsa", fmi, path=path)
+    outs = _outputs("SpEhsa")
+    x = x_fn(np.arange(n + 1) * h)
+    host.init(**params, x=float(x[0]), v=float((x[1] - x[0]) / h), R_load=R_load, v_bus=v_bus)
+    rows = []
+    for k in range(n):
+        host.set(x=float(x[k]), v=float((x[k + 1] - x[k]) / h), R_load=R_load, v_bus=v_bus)
+        host.step(k * h, h)
+        rows.append(host.get_many(outs))
+    host.free()
+    return {o: np.array([r[j] for r in rows]) for j, o in enumerate(outs)}
+
+
+def _drive_pair(spehsa, battery, fmi, x_fn, n, h=1e-3):
+    """SpEhsa (load_mode 2) on BatteryCircuit, Gauss-Seidel: the absorber steps on the
+    bus voltage of the last step, the battery on the absorber's i_dc of this one."""
+    a = Host("SpEhsa", fmi, path=spehsa, name="absorber")
+    b = Host("BatteryCircuit", fmi, path=battery, name="battery")
+    x = x_fn(np.arange(n + 1) * h)
+    b.init(soc0=0.999)
+    v_bus = b.get("v_bus")
+    a.init(load_mode=2, x=float(x[0]), v=float((x[1] - x[0]) / h), v_bus=v_bus)
+    rows = []
+    for k in range(n):
+        a.set(x=float(x[k]), v=float((x[k + 1] - x[k]) / h), v_bus=v_bus)
+        a.step(k * h, h)
+        b.set(i_in=a.get("i_dc"))
+        b.step(k * h, h)
+        v_bus = b.get("v_bus")
+        rows.append(a.get_many(_outputs("SpEhsa")) + b.get_many(_outputs("BatteryCircuit")))
+    a.free()
+    b.free()
+    names = [f"SpEhsa.{o}" for o in _outputs("SpEhsa")] + [f"BatteryCircuit.{o}" for o in _outputs("BatteryCircuit")]
+    return {o: np.array([r[j] for r in rows]) for j, o in enumerate(names)}
+
+
+if "SpEhsa" in native_build.MODELS:
+    @pytest.mark.parametrize("case", list(_spehsa_cases()))
+    def test_spehsa_equals_the_python_fmu(case):
+        """Both FMI versions against the Python FMU, every output at every step: equal to
+        the last bit (the C mirrors the Python operation for operation; the project allows
+        1e-9 relative, none is needed)."""
+        params, x_fn, R_load, v_bus, n, check = _spehsa_cases()[case]
+        ref = _drive_spehsa(FMUS / "SpEhsa.fmu", 2, params, x_fn, R_load, v_bus, n)
+        assert check(ref), f"{case}: the Python FMU did not reach the regime the case is named for"
+        for fmi in (2, 3):
+            got = _drive_spehsa(None, fmi, params, x_fn, R_load, v_bus, n)
+            for name in ref:
+                assert max_rel_diff(got[name], ref[name]) == 0.0, (case, fmi, name)
+
+    def test_spehsa_on_the_battery_equals_the_python_pair():
+        """load_mode 2 on BatteryCircuit through the cut-off, both native against both
+        Python FMUs: every output of both, to the last bit."""
+        ref = _drive_pair(FMUS / "SpEhsa.fmu", FMUS / "BatteryCircuit.fmu", 2, _stroke_sine(0.012, 5.0), 1000)
+        assert ref["BatteryCircuit.cutoffs"][-1] == 1 and ref["BatteryCircuit.i_dump"].max() > 10.0
+        for fmi in (2, 3):
+            got = _drive_pair(native_fmu("SpEhsa", fmi), native_fmu("BatteryCircuit", fmi), fmi,
+                              _stroke_sine(0.012, 5.0), 1000)
+            for name in ref:
+                assert max_rel_diff(got[name], ref[name]) == 0.0, (fmi, name)
+
+
 # ------------------------------------------------------------------ a small FMPy host
+
+_EXTRACTED = {}
+
+
+def _extracted(path):
+    """The FMU extracted once per test session (removed at exit)."""
+    key = (str(path), os.stat(path).st_mtime_ns)
+    if key not in _EXTRACTED:
+        _EXTRACTED[key] = extract(str(path))
+        atexit.register(shutil.rmtree, _EXTRACTED[key], True)
+    return _EXTRACTED[key]
+
 
 class Host:
     """One native FMU instance through FMPy's low-level API, with its log captured."""
@@ -189,7 +310,7 @@ class Host:
         self.md = read_model_description(str(self.path))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.kind = {v.name: v.type for v in self.md.modelVariables}
-        self.dir = extract(str(self.path))
+        self.dir = _extracted(self.path)
         self.log = []
         cls = FMU2Slave if fmi == 2 else FMU3Slave
         self.fmu = cls(guid=guid or self.md.guid, unzipDirectory=self.dir,
@@ -230,6 +351,18 @@ class Host:
             return self.fmu.getInt64(vr)[0]
         return (self.fmu.getInteger if self.fmi == 2 else self.fmu.getInt32)(vr)[0]
 
+    def get_many(self, names):
+        """Several variables in one call per type (the Reals, the Integers)."""
+        reals = [n for n in names if self.kind[n] in ("Real", "Float64")]
+        ints = [n for n in names if n not in reals]
+        got = {}
+        if reals:
+            f = self.fmu.getReal if self.fmi == 2 else self.fmu.getFloat64
+            got.update(zip(reals, f([self.vr[n] for n in reals])))
+        if ints:
+            got.update((n, self.get(n)) for n in ints)
+        return [got[n] for n in names]
+
     def init(self, **values):
         if self.fmi == 2:
             self.fmu.setupExperiment(startTime=0.0)
@@ -244,7 +377,6 @@ class Host:
 
     def free(self):
         self.fmu.freeInstance()
-        shutil.rmtree(self.dir, ignore_errors=True)
 
 
 def _status(exc):
@@ -314,17 +446,31 @@ REFUSALS = {
 }
 
 
-def _refusal_log(path, fmi, scenario, logging_on):
-    h = Host("BatteryCircuit", fmi, logging_on=logging_on, path=path)
+SPEHSA_REFUSALS = {
+    "cross check K_i < K_gen": _init_with(K_i=0.01, K_gen=0.02),
+    "parameter out of range": _init_with(stroke=0.0, L_i=0.0),
+    "x NaN": _step_with([(0.0, 1e-3, {"x": float("nan")})]),
+    "x 1 m past the end stop": _step_with([(0.0, 1e-3, {"x": 1.5})]),
+    "v above 100 m/s": _step_with([(0.0, 1e-3, {"v": 150.0})]),
+    "R_load 0 in load_mode 1": _step_with([(0.0, 1e-3, {"R_load": 0.0})], load_mode=1),
+    "v_bus 2 kV in load_mode 2": _step_with([(0.0, 1e-3, {"v_bus": 2000.0})], load_mode=2),
+    "too many substeps": _step_with([(0.0, 100_001 * 1e-3, {})]),
+    # a bump rubber of 1e9 N/m half a metre deep: 5e8 N, outside +-1e6 N
+    "force leaves its envelope": _step_with([(0.0, 1e-3, {"x": 0.54, "v": 0.0})], k_stop=1e9),
+}
+
+
+def _refusal_log(path, fmi, scenario, logging_on, model="BatteryCircuit"):
+    h = Host(model, fmi, logging_on=logging_on, path=path)
     status = None
     try:
-        REFUSALS[scenario](h)
+        (REFUSALS if model == "BatteryCircuit" else SPEHSA_REFUSALS)[scenario](h)
     except FMICallException as e:
         status = e.status
     errors = h.messages(3)
-    v = h.get("v_bus") if h.fmi == 2 or status is not None else None
+    h.get_many(_outputs(model))       # readable after the refusal
     h.free()
-    return status, errors, v
+    return status, errors, None
 
 
 @pytest.mark.parametrize("scenario", list(REFUSALS))
@@ -337,6 +483,17 @@ def test_refusals_are_errors_worded_as_the_python_fmus(scenario):
     assert py_status in (2, 4) and len(py_errors) == 1, (py_status, py_errors)
     for fmi in (2, 3):
         status, errors, _ = _refusal_log(None, fmi, scenario, False)
+        assert status == 3, (fmi, status)
+        assert errors == py_errors, fmi
+
+
+@pytest.mark.parametrize("scenario", list(SPEHSA_REFUSALS))
+def test_spehsa_refusals_are_errors_worded_as_the_python_fmus(scenario):
+    """As for BatteryCircuit: Error, the Python FMU's message word for word, logging off."""
+    py_status, py_errors, _ = _refusal_log(FMUS / "SpEhsa.fmu", 2, scenario, True, "SpEhsa")
+    assert py_status in (2, 4) and len(py_errors) == 1, (py_status, py_errors)
+    for fmi in (2, 3):
+        status, errors, _ = _refusal_log(None, fmi, scenario, False, "SpEhsa")
         assert status == 3, (fmi, status)
         assert errors == py_errors, fmi
 
@@ -552,6 +709,23 @@ def _macho_exports(data):
     return {cputype: names}
 
 
+def _macho_slices(data):
+    """{cputype: [load command ids]} of a thin or universal 64-bit Mach-O."""
+    if struct.unpack_from(">I", data)[0] == 0xCAFEBABE:
+        out = {}
+        for i in range(struct.unpack_from(">I", data, 4)[0]):
+            _, _, off, size, _ = struct.unpack_from(">iIIII", data, 8 + 20 * i)
+            out.update(_macho_slices(data[off:off + size]))
+        return out
+    _, cputype, _, _, ncmds = struct.unpack_from("<IiIII", data)
+    off, cmds = 32, []
+    for _ in range(ncmds):
+        cmd, size = struct.unpack_from("<II", data, off)
+        cmds.append(cmd)
+        off += size
+    return {cputype: cmds}
+
+
 @pytest.mark.parametrize("model", MODELS)
 def test_aarch64_and_macos_binaries_export_every_fmi_function(model):
     for fmi in (2, 3):
@@ -572,6 +746,11 @@ def test_aarch64_and_macos_binaries_export_every_fmi_function(model):
         assert set(slices) == {0x01000007, 0x0100000C}       # CPU_TYPE_X86_64, CPU_TYPE_ARM64
         for cpu, names in slices.items():
             assert need <= names, (cpu, sorted(need - names))
+        # Apple Silicon loads no unsigned code: the arm64 image carries its (ad-hoc)
+        # LC_CODE_SIGNATURE, in the universal binary too
+        for data in ([_binary(model, 2, "darwin64", ".dylib")] if fmi == 2
+                     else [_binary(model, 3, "aarch64-darwin", ".dylib")]):
+            assert 0x1D in _macho_slices(data)[0x0100000C]
 
 
 @pytest.mark.parametrize("model", MODELS)
