@@ -13,6 +13,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 from fmu_src.battery import coupling
 from fmu_src.battery.circuit import Circuit, circuit_state_names
 from fmu_src.battery.params import TABLE, cross_check
+from fmu_src.fmi import state as fmu_state
 from fmu_src.fmi.envelope import Bound
 from fmu_src.fmi.slave import PhysicsSlave, Var
 
@@ -126,6 +127,13 @@ class BatteryCircuit(PhysicsSlave):
 
     def check_parameters(self, params):
         return cross_check(params)
+
+    def check_state(self, c):
+        # the implicit midpoint rule closes the balance to round-off
+        E = c.E
+        scale = sum(abs(x) for x in E.values()) + abs(c.stored_energy() - c.E_stored0)
+        return fmu_state.check_books(E, ("in", "dump", "aux", "R_s", "R_0", "R_1"), c.balance_residual(),
+                                     scale, 1e-6)
 
     def substep(self):
         # the substep is h_int or the fastest bus time constant, whichever is shorter

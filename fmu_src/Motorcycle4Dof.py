@@ -11,6 +11,7 @@ import math
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
+from fmu_src.fmi import state as fmu_state
 from fmu_src.fmi.envelope import Bound
 from fmu_src.fmi.slave import MAX_SUBSTEPS, TIME_RTOL, PhysicsSlave, Var
 from fmu_src.vehicle.model import Motorcycle, model_state_names
@@ -220,6 +221,11 @@ class Motorcycle4Dof(PhysicsSlave):
     def _arm(self, physics):
         super()._arm(physics)
         self._h_fast = MAX_SUBSTEPS * physics.p["h_max"]
+
+    def check_state(self, m):
+        E = m.E
+        scale = sum(abs(x) for x in E.values()) + abs(m.mechanical_energy())
+        return fmu_state.check_books(E, ("front", "rear", "tyre", "stop"), m.energy_residual(), scale, 1e-2)
 
     def adopt_state(self, physics):
         # a deserialised state has lists where the model keeps tuples

@@ -8,6 +8,7 @@ the mounts apart, so P_mech = F*v is the power the absorber takes from the vehic
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
+from fmu_src.fmi import state as fmu_state
 from fmu_src.fmi.envelope import Bound
 from fmu_src.fmi.slave import MAX_SUBSTEPS, TIME_RTOL, PhysicsSlave, Var
 from fmu_src.sp_ehsa import drivetrain, generator
@@ -161,6 +162,18 @@ class SpEhsa(PhysicsSlave):
         self._x_lo, self._x_hi = -X_PAST, p["stroke"] + X_PAST
         self._h_fast = min(p["h_warn"], MAX_SUBSTEPS * p["h_max"])
         self._u_max = V_MAX * physics.G
+
+    def check_state(self, a):
+        # the audit closes to 0.1 % (a few % with end stops and open terminals): 10 %
+        # refuses only books no run can reach
+        E = a.E
+        stored = a.stored_energy() - a.E_stored0
+        loss = a.loss_energy()
+        if a.steps < 0 or a.stop_hits < 0:
+            return f"state steps = {a.steps!r} / stop_hits = {a.stop_hits!r} must be >= 0"
+        return fmu_state.check_books(E, ("elec", "fric", "copper", "diode", "belt", "stop"),
+                                     E["mech"] - E["elec"] - loss - stored,
+                                     abs(E["mech"]) + E["elec"] + abs(loss) + abs(stored), 0.1)
 
     def check_inputs(self):
         for name in ("x", "v"):

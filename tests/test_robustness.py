@@ -107,8 +107,8 @@ def test_refused_parameter_then_free_200_instances():
 
 def test_bad_state_blobs_are_refused_and_the_host_survives():
     """A truncated blob (aborted 3 of 10 runs before), bytes that are no JSON, a
-    SpEhsa blob given to BatteryCircuit, and valid JSON with stroke = -1 or NaN
-    content: each setFMUstate is fmi2Fatal with the reason logged, the instance is
+    SpEhsa blob given to BatteryCircuit, valid JSON with stroke = -1 or NaN content, a
+    state outside the envelope, every physics number -1 (negative losses): each setFMUstate is fmi2Fatal with the reason logged, the instance is
     unchanged (it steps on exactly as an untouched twin) and frees cleanly."""
     rc, out, err = run_child("""
         import json
@@ -132,6 +132,11 @@ def test_bad_state_blobs_are_refused_and_the_host_survives():
             s3 = json.loads(blob); s3["physics"]["u"] = float("nan"); bad.append(json.dumps(s3).encode())
             s4 = json.loads(blob); s4["physics"]["x"] = 5.0; bad.append(json.dumps(s4).encode())
             s5 = json.loads(blob); s5["model"] = "BatteryCircuit"; bad.append(json.dumps(s5).encode())
+            s6 = json.loads(blob)        # every physics number -1: books no run can reach
+            s6["physics"] = {k: (-1.0 if isinstance(v, float) else
+                                 {e: -1.0 for e in v} if isinstance(v, dict) else v)
+                             for k, v in s6["physics"].items()}
+            bad.append(json.dumps(s6).encode())
             for b in bad:
                 st = a.deSerializeFMUstate(b)            # never fails: bytes are only read
                 assert status_of(a.setFMUstate, st) == 4
@@ -157,7 +162,8 @@ def test_bad_state_blobs_are_refused_and_the_host_survives():
     assert "survived" in out
     for needle in ("is not a valid FMU state", "stroke = -1.0 m is out of range", "stroke = nan",
                    "state u = nan is not finite", "belongs to model 'BatteryCircuit', not SpEhsa",
-                   "belongs to model 'SpEhsa', not BatteryCircuit", "x_end = 5.0 m left its envelope"):
+                   "belongs to model 'SpEhsa', not BatteryCircuit", "x_end = 5.0 m left its envelope",
+                   "state E_elec = -1.0 J is negative"):
         assert needle in out, needle
 
 

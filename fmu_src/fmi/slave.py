@@ -483,7 +483,15 @@ class PhysicsSlave(Fmi2Slave):
             self.physics, self._bounds = live
         if reason:
             return f"its physics state is outside the envelope: {reason}", None
+        reason = self.check_state(fresh)
+        if reason:
+            return reason, None
         return None, (dict(vars_), set(warned), float(start_time), float(time), fresh, None)
+
+    def check_state(self, physics):
+        """Hook: None, or why a physics object built from a blob is not a state this
+        model can reach (negative losses, energy books that do not close)."""
+        return None
 
     def adopt_state(self, physics):
         """Hook: adjust a physics object whose STATE attributes came from a blob (e.g.

@@ -106,3 +106,16 @@ def check_like(name, template, value):
     else:
         ok = type(value) is type(template)
     return None if ok else f"state {name} = {value!r} has the wrong type"
+
+
+def check_books(energies, nonnegative, residual, scale, rtol):
+    """None, or why energy books read from a blob are impossible: a term of
+    ``nonnegative`` (names into the mapping ``energies``) below zero, or a ``residual``
+    of the balance above ``rtol`` of ``scale`` (the books' size) plus 1 nJ."""
+    for name in nonnegative:
+        if energies[name] < 0.0:
+            return f"state E_{name} = {energies[name]!r} J is negative: it only ever grows from 0"
+    if not abs(residual) <= rtol * scale + 1e-9:
+        return (f"the state's energy books do not close: residual {residual:.6g} J of {scale:.6g} J"
+                f" (more than {rtol:g})")
+    return None
