@@ -252,5 +252,7 @@ REPRODUCERS = {
 @pytest.mark.parametrize("case", REPRODUCERS.values(), ids=REPRODUCERS.keys())
 def test_reproducer(pool, case):
     """Each reproducer keeps the host alive and every property of fuzz_runner holds."""
+    if case["fmu"] not in FMU_NAMES:  # only with SPEHSA_FUZZ_FMUS naming a partial build
+        pytest.skip(f"{case['fmu']}.fmu is not in {FMUS}")
     pool.check({"params": {}, **case})
     pool.flush()
