@@ -125,6 +125,14 @@ void envelopeEntry(ModelInstance *comp, size_t k, double *value, double *lo, dou
     *value = *lo = *hi = NAN;
 }
 
+/* BatteryCircuit has no fast path: every step gets the full envelope check */
+int fastPathAccepts(ModelInstance *comp, double h)
+{
+    (void)comp;
+    (void)h;
+    return -1;
+}
+
 void saveSnapshot(ModelInstance *comp, ModelSnapshot *snap)
 {
     snap->s = M(c).s;

@@ -120,6 +120,12 @@ Status checkInputs(ModelInstance *comp, char *msg, size_t msg_size);
  * has none (PhysicsSlave.substep; its name MODEL_SUBSTEP_NAME, variables.h) */
 double modelSubstep(ModelInstance *comp);
 
+/* the slave's fast path after a step of length h (SpEhsa.do_step): 1 the state is
+ * accepted as the fast path accepts it, 0 refused (the glue names the reason with the
+ * full envelope check), -1 no fast path for this step (the glue checks the envelope
+ * and every output) */
+int fastPathAccepts(ModelInstance *comp, double h);
+
 /* a custom envelope entry k (EnvelopeInfo.custom): its value and bounds */
 void envelopeEntry(ModelInstance *comp, size_t k, double *value, double *lo, double *hi);
 

@@ -161,6 +161,23 @@ void envelopeEntry(ModelInstance *comp, size_t k, double *value, double *lo, dou
     }
 }
 
+/* SpEhsa.do_step's fast path, taken for 0 < h <= min(h_warn, MAX_SUBSTEPS h_max)
+ * (the call and the inputs already passed the same checks as the checked path's):
+ * the forces within +-F_MAX, the rim speed within +-V_MAX G, and d + i + E_mech +
+ * E_elec finite accept the step without the checked path's x_end and output checks */
+int fastPathAccepts(ModelInstance *comp, double h)
+{
+    const Absorber *a = &M(a);
+    const double h_fast = fmin(a->p.h_warn, 100000 * a->p.h_max);
+    const double um = MODEL_V_MAX * a->G;
+    const double sum = a->s.d + a->s.i + a->s.E[TERM_mech] + a->s.E[TERM_elec];
+    if (!(0.0 < h && h <= h_fast))
+        return -1;
+    return -MODEL_F_MAX <= a->s.F_out && a->s.F_out <= MODEL_F_MAX && -MODEL_F_MAX <= a->s.F_end
+           && a->s.F_end <= MODEL_F_MAX && -MODEL_F_MAX <= a->s.F_mean && a->s.F_mean <= MODEL_F_MAX
+           && -um <= a->s.u && a->s.u <= um && -INFINITY < sum && sum < INFINITY;
+}
+
 void saveSnapshot(ModelInstance *comp, ModelSnapshot *snap)
 {
     snap->s = M(a).s;

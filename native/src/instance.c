@@ -504,10 +504,15 @@ Status doStep(ModelInstance *comp, double t, double h)
     saveSnapshot(comp, &snap);
     msg[0] = why[0] = '\0';
     s = doModelStep(comp, t, h, msg, sizeof msg);
-    if (s == Error)
+    if (s == Error) {
         snprintf(why, sizeof why, "the step failed (%s)", msg);
-    else
-        diverged(comp, why, sizeof why);
+    } else {
+        int fast = fastPathAccepts(comp, h);
+        if (fast < 0)
+            diverged(comp, why, sizeof why);
+        else if (fast == 0 && !diverged(comp, why, sizeof why))
+            snprintf(why, sizeof why, "the state left its envelope");   /* PhysicsSlave.refuse_step */
+    }
     if (why[0]) {
         restoreSnapshot(comp, &snap);
         logMessage(comp, Error, "doStep at t = %s s over h = %s s refused: %s; the state is left as it was"

@@ -83,6 +83,14 @@ void envelopeEntry(ModelInstance *comp, size_t k, double *value, double *lo, dou
     *value = *lo = *hi = NAN;
 }
 
+/* Trivial takes PhysicsSlave's checked path: the full envelope check */
+int fastPathAccepts(ModelInstance *comp, double h)
+{
+    (void)comp;
+    (void)h;
+    return -1;
+}
+
 void saveSnapshot(ModelInstance *comp, ModelSnapshot *snap)
 {
     snap->F = M(F);
