@@ -6,7 +6,7 @@ import sys
 import time
 from pathlib import Path
 
-from harness import options, report, scenarios, sweep
+from harness import fmus, options, report, scenarios, sweep
 from harness.errors import UserError
 from harness.fmi_host import FmiError
 
@@ -26,6 +26,9 @@ def _common(p):
     p.add_argument("--jobs", type=options.COUNT, default=None, help="parallel processes (default: all cores)")
     p.add_argument("--resume", action="store_true",
                    help="take the runs already finished with the same inputs from OUT/cache/<scenario>/")
+    p.add_argument("--native", action="store_true",
+                   help="run SpEhsa and BatteryCircuit as the native (C, FMI 2.0) FMUs of fmus/native/fmi2/ "
+                        "and the coupled system as systems/MotorcycleEhsaNative.ssp (default: the Python FMUs)")
 
 
 def _results_dir(path):
@@ -65,6 +68,7 @@ def _run_one(name, args):
     (section, [failed-run lines])."""
     mod = scenarios.load(name)
     _results_dir(args.out)
+    fmus.set_variant("native" if args.native else "python")
     t0 = time.perf_counter()
     with sweep.session(cache_dir(args.out, name), resume=args.resume) as ses:
         sec = mod.run(args, args.out)
@@ -123,7 +127,8 @@ def main(argv=None):
                 sub = make_parser().parse_args([name] + (["--quick"] if args.quick else [])
                                                + ["--out", str(args.out)]
                                                + (["--jobs", str(args.jobs)] if args.jobs else [])
-                                               + (["--resume"] if args.resume else []))
+                                               + (["--resume"] if args.resume else [])
+                                               + (["--native"] if args.native else []))
                 sec, lines = _run_one(name, sub)
                 sections.append(sec)
                 failures += lines

@@ -40,9 +40,11 @@ a task whose key is on disk is not run: its stored result is used, bit for bit (
 it, the runs stored there are removed first). The
 key is a SHA-256 over the function's name, the task (every value, floats exactly) and
 the content of everything the result depends on besides the task (``Store.depends``:
-the FMUs in ``fmus/``, the SSP in ``systems/``, and the Python sources of ``harness/``
-and ``fmu_src/``; and the versions of Python, numpy, scipy, FMPy and pythonfmu), so a
-rebuilt FMU, an edited harness or an upgraded package never reuses a stale result.
+the FMUs in ``fmus/`` and ``fmus/native/``, the SSPs in ``systems/``, and the Python sources
+of ``harness/`` and ``fmu_src/``; and the versions of Python, numpy, scipy, FMPy and
+pythonfmu) and the FMU variant of the run (``harness.fmus.variant()``, which every worker
+is given with its task), so a rebuilt FMU, an edited harness, an upgraded package or a
+switch to the native FMUs never reuses a stale result.
 
 ``sem(values)`` is the standard error of the mean used to size the runs.
 """
@@ -59,6 +61,7 @@ import traceback
 from collections import deque
 from pathlib import Path
 
+from harness import fmus
 from harness.errors import UserError
 
 #: attempts per task: the first, and one retry in a fresh worker
@@ -214,11 +217,11 @@ def _root():
 
 
 def default_depends():
-    """What a run's result depends on besides its task: the FMUs, the SSP, and the
+    """What a run's result depends on besides its task: the FMUs (Python and native), the SSPs, and the
     Python sources of the harness and of the physics (``fmu_src``, which the harness
     also imports)."""
     root = _root()
-    files = sorted((root / "fmus").glob("*.fmu")) + sorted((root / "systems").glob("*.ssp"))
+    files = sorted((root / "fmus").rglob("*.fmu")) + sorted((root / "systems").glob("*.ssp"))
     for pkg in ("harness", "fmu_src"):
         files += sorted((root / pkg).rglob("*.py"))
     return files
@@ -287,8 +290,9 @@ class Store:
         return self._digest
 
     def key(self, fn, task):
-        """The run's key: its function, its task and ``digest()``."""
-        text = f"{fn.__module__}.{fn.__qualname__}\n{_canonical(task)}\n{self.digest()}"
+        """The run's key: its function, its task, the FMU variant and ``digest()``."""
+        text = (f"{fn.__module__}.{fn.__qualname__}\n{_canonical(task)}\n"
+                f"fmus={fmus.variant()}\n{self.digest()}")
         return hashlib.sha256(text.encode()).hexdigest()
 
     def path(self, key):
@@ -392,6 +396,7 @@ def run(fn, tasks, jobs=None, scheduler=None, progress=True, label="runs", name=
                       file=sys.stderr)
     if not todo:
         return out
+    call = fmus.InVariant(fn, fmus.variant())   # the workers run in this process's variant
 
     bar = Progress(len(todo), label) if progress else None
 
@@ -408,11 +413,11 @@ def run(fn, tasks, jobs=None, scheduler=None, progress=True, label="runs", name=
 
     try:
         if scheduler is not None:
-            _run_dask(fn, tasks, todo, scheduler, finished)
+            _run_dask(call, tasks, todo, scheduler, finished)
         elif jobs == 1:
-            _run_here(fn, tasks, todo, finished)
+            _run_here(call, tasks, todo, finished)
         else:
-            _run_local(fn, tasks, todo, min(jobs, len(todo)), finished)
+            _run_local(call, tasks, todo, min(jobs, len(todo)), finished)
     finally:
         if bar:
             bar.close()

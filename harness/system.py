@@ -5,6 +5,9 @@
 them (``python -m harness.system`` rewrites it; a test fails when it is stale).
 ``systems/MotorcycleEhsa.ssd`` is the same system description with the sources pointing
 at ``../fmus/*.fmu``, for hosts that read a bare .ssd (libcosim) and for reading diffs.
+``systems/MotorcycleEhsaNative.ssp`` is the same system with the native (C, FMI 2.0)
+SpEhsa.fmu inside in place of the Python one (``harness.fmus``, variant "native"); the
+harness reads it when that variant is on (``--native``).
 
 What the SSP holds:
 
@@ -62,6 +65,9 @@ from harness.fmi_host import Slave
 SYSTEMS = ROOT / "systems"
 SSP = SYSTEMS / "MotorcycleEhsa.ssp"
 SSD = SYSTEMS / "MotorcycleEhsa.ssd"
+SSP_NATIVE = SYSTEMS / "MotorcycleEhsaNative.ssp"
+#: the SSP file of each FMU variant (``harness.fmus.VARIANTS``)
+SSP_OF = {"python": SSP, "native": SSP_NATIVE}
 NAME = "MotorcycleEhsa"
 
 #: instance name -> FMU, in Gauss-Seidel order (absorber first)
@@ -206,14 +212,23 @@ def bare_ssd_text(params=None, step=STEP):
 
 
 def write(dest=SYSTEMS):
-    """Write MotorcycleEhsa.ssp and MotorcycleEhsa.ssd into ``dest``; returns the paths."""
+    """Write MotorcycleEhsa.ssp, MotorcycleEhsa.ssd and MotorcycleEhsaNative.ssp into
+    ``dest``; returns the paths."""
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     params = default_parameters()
-    ssp, ssd = dest / SSP.name, dest / SSD.name
-    ssp.write_bytes(ssp_bytes(params))
-    ssd.write_text(bare_ssd_text(params))
-    return ssp, ssd
+    ssp, ssd, native = dest / SSP.name, dest / SSD.name, dest / SSP_NATIVE.name
+    with fmus.using("python"):
+        ssp.write_bytes(ssp_bytes(params))
+        ssd.write_text(bare_ssd_text(params))
+    with fmus.using("native"):
+        native.write_bytes(ssp_bytes(params))
+    return ssp, ssd, native
+
+
+def default_ssp():
+    """The SSP file of the current FMU variant (``SSP_OF``)."""
+    return SSP_OF[fmus.variant()]
 
 
 # --- reading ------------------------------------------------------------------
@@ -221,14 +236,14 @@ def write(dest=SYSTEMS):
 _READ = {}
 
 
-def read(ssp=SSP):
+def read(ssp=None):
     """(components, connections, step) of an .ssp archive, parsed by FMPy's SSD reader
     (schema-validated): components a list of (name, FMU path in the extracted archive,
     {parameter: value}), connections a list of ("a.x", "b.y")."""
     from fmpy import extract
     from fmpy.ssp.ssd import read_ssd
 
-    ssp = Path(ssp)
+    ssp = Path(ssp) if ssp is not None else default_ssp()
     if not ssp.is_file():
         raise UserError(f"no SSP file {ssp}: run `python -m harness.system` to generate it")
     key = (str(ssp.resolve()), ssp.stat().st_mtime_ns)
@@ -255,17 +270,20 @@ def read(ssp=SSP):
 
 def _warn_if_stale(ssp, ssd):
     """One line on stderr when an FMU inside the archive differs from fmus/ (the run then
-    uses the archive's FMUs, as any SSP host would)."""
+    uses the archive's FMUs, as any SSP host would). The native SSP is compared with the
+    native FMUs."""
     import sys
-    with zipfile.ZipFile(ssp) as zf:
+    variant = next((v for v, p in SSP_OF.items() if p.name == ssp.name), "python")
+    with zipfile.ZipFile(ssp) as zf, fmus.using(variant):
         for c in ssd.system.elements:
-            mine = FMUS / Path(c.source).name
+            model = Path(c.source).stem
+            mine = fmus.path(model) if model in fmus.MODELS else FMUS / Path(c.source).name
             if mine.is_file() and zf.read(c.source) != mine.read_bytes():
-                print(f"harness: warning: {c.source} in {ssp.name} differs from fmus/{mine.name}: "
+                print(f"harness: warning: {c.source} in {ssp.name} differs from {mine.relative_to(ROOT)}: "
                       "run `python -m harness.system` to regenerate the SSP", file=sys.stderr)
 
 
-def parameters(ssp=SSP):
+def parameters(ssp=None):
     """{component: {parameter: value}} as the SSP file sets them."""
     return {name: dict(values) for name, _, values in read(ssp)[0]}
 
@@ -286,10 +304,10 @@ def _step_of(ssp):
     return float(el.get("baseStepSize")) if el is not None else STEP
 
 
-def load(overrides=None, scheme=SCHEME, ssp=SSP):
+def load(overrides=None, scheme=SCHEME, ssp=None):
     """A ``harness.cosim.System`` built from the SSP: components in the file's order,
     each with its parameter set updated by ``overrides[name]``; connections as in the
-    file. For ``scheme`` "gauss-seidel" the absorber's output_mode becomes 1 unless
+    file (``ssp`` default: ``default_ssp()``, the current FMU variant's). For ``scheme`` "gauss-seidel" the absorber's output_mode becomes 1 unless
     ``overrides`` sets it. The caller runs it (``sysm.run(t, h, scheme=scheme)``) and
     frees it (``with load(...) as sysm:``)."""
     overrides = {k: dict(v) for k, v in (overrides or {}).items()}
@@ -297,7 +315,7 @@ def load(overrides=None, scheme=SCHEME, ssp=SSP):
     names = [c[0] for c in comps]
     unknown = set(overrides) - set(names)
     if unknown:
-        raise KeyError(f"no component {sorted(unknown)[0]!r} in {ssp}")
+        raise KeyError(f"no component {sorted(unknown)[0]!r} in {ssp or default_ssp()}")
     if scheme == "gauss-seidel":
         overrides.setdefault("absorber", {}).setdefault("output_mode", 1)
     sysm = CoupledSystem(scheme)

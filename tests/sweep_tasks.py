@@ -68,3 +68,9 @@ def interrupted_sweep(cache, tasks_json):
     from harness import sweep
     with sweep.session(cache):
         sweep.run(slow, json.loads(tasks_json), jobs=2, progress=False)
+
+
+def which_fmus(task):
+    """The FMU variant and SpEhsa file a worker runs a task with (tests/test_native_harness.py)."""
+    from harness import fmus
+    return {"id": task["id"], "variant": fmus.variant(), "spehsa": str(fmus.path(fmus.SPEHSA))}

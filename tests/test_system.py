@@ -28,6 +28,10 @@ def test_committed_ssp_and_ssd_are_current():
         "systems/MotorcycleEhsa.ssp is stale: run `python -m harness.system`"
     assert system.SSD.read_text() == system.bare_ssd_text(params), \
         "systems/MotorcycleEhsa.ssd is stale: run `python -m harness.system`"
+    from harness import fmus
+    with fmus.using("native"):
+        assert system.SSP_NATIVE.read_bytes() == system.ssp_bytes(params), \
+            "systems/MotorcycleEhsaNative.ssp is stale: run `python -m harness.system`"
 
 
 def test_ssp_structure_connections_and_parameters():
