@@ -130,13 +130,23 @@ def write_rows_csv(sec, path):
               ([r.quantity, r.paper, r.ours, r.unit, r.deviation[1], _tol(r), r.verdict, r.note] for r in sec.rows))
 
 
+def _fmus_used():
+    """Which FMUs the runs used (``harness.fmus.variant()``), in words."""
+    from harness import fmus
+    if fmus.variant() == "native":
+        return ("native SpEhsa and BatteryCircuit (fmus/native/fmi2/, systems/MotorcycleEhsaNative.ssp), "
+                "Python RoadProfile and Motorcycle4Dof (--native)")
+    return "Python (fmus/, systems/MotorcycleEhsa.ssp)"
+
+
 def write_report(sections, out_dir, total_time, quick, without_results=()):
     """results/report.md with every section, in order; ``without_results`` lists
     (figure, what it shows, where the project has it) for the paper's figures that have
     nothing to compute."""
     out_dir = Path(out_dir)
     parts = ["# SP-EHSA: the paper's validations, reproduced", "",
-             f"Mode: {'quick (reduced lengths)' if quick else 'full'}; total wall time {total_time:.1f} s.",
+             f"Mode: {'quick (reduced lengths)' if quick else 'full'}; FMUs: {_fmus_used()}; "
+             f"total wall time {total_time:.1f} s.",
              "", "Each section: the command that produced it, the parameter set, our numbers beside "
              "the paper's, the deviation and whether it is inside the stated tolerance. Where the "
              "paper gives no number, the 'paper' column holds the reference the row is checked "
