@@ -23,6 +23,7 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(VPY) benchmarks/bench_step.py
+	$(VPY) benchmarks/bench_native.py --callgrind
 
 build: $(STAMP)
 	$(VPY) -m harness build
