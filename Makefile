@@ -28,6 +28,7 @@ fuzz: $(STAMP)
 
 bench: $(STAMP)
 	$(VPY) benchmarks/bench_step.py
+	$(VPY) benchmarks/bench_native.py --callgrind
 
 build: $(STAMP)
 	$(VPY) -m harness build
