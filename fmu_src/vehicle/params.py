@@ -31,16 +31,16 @@ TABLE = [
     # --- masses and geometry ---
     Param("m_body", 165.0, "kg", "sprung mass: frame, battery, motor electronics and rider",
           f"assumed: {_CLASS}; curb 120 kg less 30 kg unsprung plus 75 kg rider (EU reference"
-          " driver mass); Cossalter, mass data; range 100-300", 0.0, 1000.0, lo_open=True),
+          " driver mass); Cossalter, mass data; range 100-300; bound: 10 kg, the sprung mass must carry the accelerations (at 0 they are unbounded)", 10.0, 1000.0),
     Param("J_body", 30.0, "kg.m2", "pitch moment of inertia of the sprung mass about its centre of gravity",
           f"assumed: {_CLASS}; radius of gyration 0.43 m, Cossalter's motorcycle+rider data"
-          " 0.35-0.45 m; range 10-60", 0.0, 1000.0, lo_open=True),
+          " 0.35-0.45 m; range 10-60; bound: 0.1 kg.m2, as m_body for the pitch", 0.1, 1000.0),
     Param("m_wheel_front", 11.0, "kg", "front unsprung mass: wheel, tyre, brake, lower fork legs",
           f"assumed: {_CLASS}; 17 in. spoked or cast wheel with disc brake (Cossalter, Foale: 8-15 kg);"
-          " range 5-25", 0.0, 100.0, lo_open=True),
+          " range 5-25; bound: 0.5 kg, as m_body for the wheel hop", 0.5, 100.0),
     Param("m_wheel_rear", 19.0, "kg", "rear unsprung mass: wheel, tyre, hub motor, brake, share of swing arm",
           f"assumed: {_CLASS} with a rear hub motor (about 8 kg) on a 12-15 kg wheel set;"
-          " range 10-35", 0.0, 100.0, lo_open=True),
+          " range 10-35; bound: 0.5 kg, as m_body for the wheel hop", 0.5, 100.0),
     Param("wheelbase", 1.30, "m", "distance between the wheel axles",
           "assumed: light motorcycles 1.25-1.40 m (Foale, Cossalter: geometry data); must match the road FMU",
           0.5, 3.0),
@@ -53,10 +53,10 @@ TABLE = [
     # --- tyres ---
     Param("k_tyre_front", 1.40e5, "N/m", "radial (vertical) stiffness of the front tyre",
           "assumed: 90/90-17 .. 110/70-17 front tyre at 2.0-2.25 bar, radial stiffness class"
-          " 1.2e5-1.8e5 N/m (Cossalter: tyre radial stiffness; tyre datasheets)", 0.0, 1.0e8, lo_open=True),
+          " 1.2e5-1.8e5 N/m (Cossalter: tyre radial stiffness; tyre datasheets); bound: 1 kN/m, a tyre softer carries no motorcycle", 1000.0, 1.0e8),
     Param("k_tyre_rear", 1.60e5, "N/m", "radial (vertical) stiffness of the rear tyre",
           "assumed: 110/80-17 .. 130/70-17 rear tyre at 2.25-2.5 bar, radial stiffness class"
-          " 1.3e5-2.2e5 N/m (Cossalter: tyre radial stiffness; tyre datasheets)", 0.0, 1.0e8, lo_open=True),
+          " 1.3e5-2.2e5 N/m (Cossalter: tyre radial stiffness; tyre datasheets); bound: 1 kN/m, a tyre softer carries no motorcycle", 1000.0, 1.0e8),
     Param("c_tyre_front", 100.0, "N.s/m", "radial damping of the front tyre (0: undamped spring)",
           "assumed: carcass hysteresis, damping ratio about 0.04 of the front wheel-hop mode;"
           " range 0-500", 0.0, 1.0e6),
@@ -68,8 +68,8 @@ TABLE = [
           "assumed: light motorcycles 24-27 deg (Foale, Cossalter: geometry data)", 0.0, 1.2, hi_open=False),
     Param("k_fork", 1.0e4, "N/m", "fork spring rate along the fork axis, both legs together",
           "assumed: 2 x 5 N/mm coil springs, light-motorcycle class 4-7 N/mm per leg (Foale: suspension setup);"
-          " wheel rate k_fork / cos^2(fork_angle) = 12.2 kN/m, front suspension 2.0 Hz",
-          0.0, 1.0e7, lo_open=True),
+          " wheel rate k_fork / cos^2(fork_angle) = 12.2 kN/m, front suspension 2.0 Hz; bound: 100 N/m, so that the static equilibrium exists within the travel",
+          100.0, 1.0e7),
     Param("c_fork_comp", 350.0, "N.s/m", "fork damping along its axis while compressing",
           "assumed: damping ratio 0.22 of the front suspension (road-motorcycle setup 0.15-0.3,"
           " Foale: suspension setup)", 0.0, 1.0e6),
@@ -90,11 +90,10 @@ TABLE = [
     Param("leverage_ratio", 1.4, "1", "rear wheel travel per unit shock stroke (constant motion ratio)",
           "assumed: chosen so that the SP-EHSA damping (paper eq. (5), Section V: 782/1733 N.s/m)"
           " gives damping ratio 0.18/0.39 at the wheel; rear wheel travel 56 mm with the 40 mm"
-          " stroke; direct monoshock class 1.3-1.6 (Foale: rear suspension)", 0.0, 10.0, lo_open=True),
+          " stroke; direct monoshock class 1.3-1.6 (Foale: rear suspension); bound: 0.1, below it the wheel hardly moves the shock", 0.1, 10.0),
     Param("k_rear", 2.7e4, "N/m", "rear spring rate at the shock",
           "assumed: 27 N/mm; wheel rate k_rear / leverage_ratio^2 = 13.8 kN/m, rear suspension"
-          " 2.0 Hz (road motorcycles 1.5-2.5 Hz, Cossalter: in-plane dynamics; Foale: rear suspension)", 0.0, 1.0e8,
-          lo_open=True),
+          " 2.0 Hz (road motorcycles 1.5-2.5 Hz, Cossalter: in-plane dynamics; Foale: rear suspension); bound: 100 N/m, as k_fork", 100.0, 1.0e8),
     Param("stroke_rear", 0.040, "m", "usable shock stroke between the end stops",
           "paper III: 40 mm (the SP-EHSA stroke)", 0.0, 1.0, lo_open=True, display_unit="mm"),
     Param("sag_rear", 0.040 / 3.0, "m", "static shock compression with rider (the static position)",
@@ -121,7 +120,7 @@ TABLE = [
     # --- numerics ---
     Param("h_max", 2.0e-3, "s", "largest internal piece of a communication step",
           "numerics: the per-regime update is exact; this bounds how long a regime change"
-          " (contact, stop, damper direction) can go unseen", 0.0, 1.0, lo_open=True),
+          " (contact, stop, damper direction) can go unseen; bound: 1 us, a step may take at most 1e5 of them", 1e-06, 1.0),
     Param("max_depth", 12, "1", "halvings that locate a contact or stop change (to h / 2**max_depth)",
           "numerics: 12 locates them to 0.24 us at 1 ms steps (stroke error 4e-8 m over a bump"
           " against a converged reference; 8 gives 2e-6 m)", 0, 30, kind="integer"),
