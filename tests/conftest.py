@@ -1,6 +1,8 @@
 """Shared fixtures: the committed FMUs and a sine driver over the pure physics."""
 
 import math
+import os
+import shutil
 from pathlib import Path
 
 import pytest
@@ -43,3 +45,17 @@ def run_sine(params, amp=0.01, freq=1.0, offset=0.02, t_end=3.0, h=1e-3, R_load=
 @pytest.fixture
 def motorcycle():
     return parameter_set("motorcycle")
+
+
+def require_tool(*names, install="apt-get install gcc binutils"):
+    """The path of the first of ``names`` on PATH. When none is there the test skips,
+    except where SPEHSA_REQUIRE_TOOLS=1 (.ci/run sets it after installing them): there a
+    missing tool is a failure, so a skip cannot hide what the test would find."""
+    for name in names:
+        path = shutil.which(name)
+        if path:
+            return path
+    what = "/".join(names)
+    if os.environ.get("SPEHSA_REQUIRE_TOOLS") == "1":
+        pytest.fail(f"SPEHSA_REQUIRE_TOOLS=1 but {what} is not installed ({install})")
+    pytest.skip(f"{what} is not installed ({install})")

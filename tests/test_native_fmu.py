@@ -46,7 +46,7 @@ from fmu_src.BatteryCircuit import BatteryCircuit
 from fmu_src.battery.params import DEFAULTS as BATTERY_DEFAULTS
 from harness import native_build
 
-from conftest import FMUS, ROOT
+from conftest import FMUS, ROOT, require_tool
 
 NATIVE = FMUS / "native"
 MODELS = sorted(native_build.MODELS)
@@ -764,57 +764,86 @@ def test_fmpy_validate_is_clean(model):
 HOST_SRC = ROOT / "tests" / "c_host" / "fmi2_host.c"
 
 
-def _battery_inputs(path, n=1500):
+def _host_inputs(model, path, n=1500):
+    """The Real inputs of each step (name -> array), written to ``path`` as the host's
+    CSV (repr: round-trip exact). BatteryCircuit: 30 +- 20 A at 2 Hz from soc0 0.999,
+    through the cut-off; SpEhsa: a 12 mm, 5 Hz stroke sine with its exact velocity."""
     t = np.arange(n) * 1e-3
-    i_in = 30.0 + 20.0 * np.sin(2 * np.pi * 2 * t)
-    path.write_text("\n".join(repr(float(x)) for x in i_in) + "\n")
-    return i_in
+    if model == "BatteryCircuit":
+        cols = {"i_in": 30.0 + 20.0 * np.sin(2 * np.pi * 2 * t)}
+    else:
+        w = 2 * np.pi * 5.0
+        cols = {"x": 0.02 + 0.012 * np.sin(w * t), "v": 0.012 * w * np.cos(w * t)}
+    assert list(cols) == HOST_INPUTS[model]
+    rows = zip(*cols.values())
+    path.write_text("\n".join(",".join(repr(float(x)) for x in r) for r in rows) + "\n")
+    return cols
 
 
-def _host_run(cmd, fmu_dir, out, cwd=None, env=None, dir_arg=None):
+#: the host's -r settings (name -> value) and its -u inputs (the CSV's columns) per model
+HOST_PARAMS = {"BatteryCircuit": {"soc0": 0.999}, "SpEhsa": {}}
+HOST_INPUTS = {"BatteryCircuit": ["i_in"], "SpEhsa": ["x", "v"]}
+
+
+def _host_run(model, cmd, fmu_dir, out, cwd=None, env=None, dir_arg=None):
     md = read_model_description(str(fmu_dir))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     outs = [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
-    args = ["-d", dir_arg or str(fmu_dir), "-m", "BatteryCircuit", "-g", md.guid, "-h", "0.001",
-            "-r", f"{vr['soc0']}=0.999", "-u", str(vr["i_in"]), "-c", "inputs.csv",
-            "-y", ",".join(str(v.valueReference) for v in outs), "-o", out]
+    sets = [a for name, x in HOST_PARAMS[model].items() for a in ("-r", f"{vr[name]}={x!r}")]
+    args = ["-d", dir_arg or str(fmu_dir), "-m", model, "-g", md.guid, "-h", "0.001", *sets,
+            "-u", ",".join(str(vr[n]) for n in HOST_INPUTS[model]),
+            "-c", "inputs.csv", "-y", ",".join(str(v.valueReference) for v in outs), "-o", out]
     r = subprocess.run(cmd + args, capture_output=True, text=True, cwd=cwd, env=env, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     return np.loadtxt(Path(cwd or ".") / out, delimiter=",", skiprows=1), r
 
 
 @pytest.fixture(scope="module")
-def linux_host_run(tmp_path_factory):
-    """The BatteryCircuit FMI 2.0 FMU in the plain C host (gcc, no preload)."""
+def host_exe(tmp_path_factory):
+    """The plain C host, built once by gcc."""
     tmp = tmp_path_factory.mktemp("host")
     exe = tmp / "fmi2_host"
+    require_tool("gcc")
     subprocess.run(["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", f"-I{FMI_HEADERS}", str(HOST_SRC),
                     "-o", str(exe), "-ldl"], check=True)
+    return exe
+
+
+@pytest.fixture(scope="module", params=MODELS)
+def linux_host_run(request, host_exe, tmp_path_factory):
+    """The model's FMI 2.0 FMU in the plain C host (gcc, no preload)."""
+    model = request.param
+    tmp = tmp_path_factory.mktemp(f"host_{model}")
     fmu_dir = tmp / "fmu"
-    zipfile.ZipFile(native_fmu("BatteryCircuit", 2)).extractall(fmu_dir)
-    _battery_inputs(tmp / "inputs.csv")
+    zipfile.ZipFile(native_fmu(model, 2)).extractall(fmu_dir)
+    _host_inputs(model, tmp / "inputs.csv")
     env = {k: v for k, v in os.environ.items() if k != "LD_PRELOAD"}
-    data, r = _host_run([str(exe)], fmu_dir, "out.csv", cwd=tmp, env=env)
-    return tmp, fmu_dir, data
+    data, r = _host_run(model, [str(host_exe)], fmu_dir, "out.csv", cwd=tmp, env=env)
+    return model, tmp, fmu_dir, data
 
 
 def test_plain_c_host_runs_the_linux_binary_without_preload(linux_host_run):
     """Same numbers as FMPy gives for the same FMU, inputs and doStep arguments
-    (doStep(k h, h), as the host's -h), to the last bit."""
-    tmp, fmu_dir, data = linux_host_run
-    i_in = _battery_inputs(tmp / "inputs_again.csv")
-    h = Host("BatteryCircuit", 2)
+    (doStep(k h, h), as the host's -h), to the last bit (the same binary: no tolerance
+    is needed, none is allowed); each run reaches its regime (the battery's cut-off,
+    the absorber harvesting)."""
+    model, tmp, fmu_dir, data = linux_host_run
+    cols = _host_inputs(model, tmp / "inputs_again.csv")
+    h = Host(model, 2)
     outs = [v.name for v in h.md.modelVariables if v.causality == "output" and v.type == "Real"]
-    h.init(soc0=0.999, i_in=float(i_in[0]))
+    h.init(**HOST_PARAMS[model], **{name: float(x[0]) for name, x in cols.items()})
     ref = []
-    for k, x in enumerate(i_in):
-        h.set(i_in=float(x))
+    for k in range(len(next(iter(cols.values())))):
+        h.set(**{name: float(x[k]) for name, x in cols.items()})
         h.step(k * 0.001, 0.001)
         ref.append([h.get(n) for n in outs])
     h.free()
     ref = np.array(ref)
-    assert data.shape == (len(i_in), len(outs) + 1)
-    assert data[:, 1 + outs.index("i_dump")].max() > 10.0          # through the cut-off
+    assert data.shape == (len(ref), len(outs) + 1)
+    if model == "BatteryCircuit":
+        assert data[:, 1 + outs.index("i_dump")].max() > 10.0          # through the cut-off
+    else:
+        assert data[-1, 1 + outs.index("E_elec")] > 0.5                # harvesting
     for j, name in enumerate(outs):
         assert max_rel_diff(data[:, 1 + j], ref[:, j]) == 0.0, name
 
@@ -823,7 +852,7 @@ def test_windows_dll_under_wine_gives_the_linux_numbers(linux_host_run):
     """The Windows build of the same host (x86_64-w64-mingw32-gcc) runs win64/*.dll under
     wine; Windows' libm (UCRT) is not glibc's, so agreement is to round-off (1e-12
     relative), not to the bit."""
-    tmp, fmu_dir, linux = linux_host_run
+    model, tmp, fmu_dir, linux = linux_host_run
     wine = shutil.which("wine64") or shutil.which("wine")
     mingw = shutil.which("x86_64-w64-mingw32-gcc")
     if not (wine and mingw):
@@ -834,7 +863,7 @@ def test_windows_dll_under_wine_gives_the_linux_numbers(linux_host_run):
     exe = tmp / "fmi2_host.exe"
     subprocess.run([mingw, "-std=c99", "-O2", f"-I{FMI_HEADERS}", str(HOST_SRC), "-o", str(exe)], check=True)
     env = dict(os.environ, WINEDEBUG="-all", WINEPREFIX=str(Path.home() / ".wine-spehsa"))
-    data, _ = _host_run([wine, str(exe)], fmu_dir, "out_win.csv", cwd=tmp, env=env, dir_arg="fmu")
+    data, _ = _host_run(model, [wine, str(exe)], fmu_dir, "out_win.csv", cwd=tmp, env=env, dir_arg="fmu")
     assert data.shape == linux.shape
     for j in range(1, data.shape[1]):
         assert max_rel_diff(data[:, j], linux[:, j]) <= 1e-12, j
