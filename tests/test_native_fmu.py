@@ -530,98 +530,141 @@ def test_wrong_guid_gives_no_instance(fmi):
         Host("BatteryCircuit", fmi, guid="{00000000-0000-0000-0000-000000000001}")
 
 
-def test_refused_step_leaves_the_state_as_it_was(fmi):
-    """After the envelope refusal the instance is the one before the step: the same
-    step with a sane input gives what a fresh instance gives."""
-    ref = Host("BatteryCircuit", fmi)
-    ref.init(soc0=0.6)
-    ref.set(i_in=5.0)
+def _battery_inputs(k):
+    return {"i_in": 20.0 + 15.0 * math.sin(0.01 * k)}
+
+
+def _stroke_inputs(k, h=1e-3):
+    """a 26 mm, 1 Hz stroke about 20 mm: onto the bump stop at 0.25 s (the exact x')"""
+    w = 2.0 * math.pi
+    return {"x": 0.02 + 0.026 * math.sin(w * k * h), "v": 0.026 * w * math.cos(w * k * h)}
+
+
+#: per model, for the state and instance tests: the start values of the run, its
+#: inputs at step k, the outputs compared, what it must reach by step 700, and a second
+#: instance's different start values and fixed inputs
+STATE_RUNS = {
+    "BatteryCircuit": dict(init={"soc0": 0.999}, inputs=_battery_inputs,
+                           outs=("v_bus", "soc", "E_in", "E_loss", "E_stored", "i_dump"),
+                           reached=lambda h: h.get("cutoffs") == 1,
+                           other_init={"C_bus": 0.5}, other_inputs={"i_in": 3.0}),
+    "SpEhsa": dict(init={"load_mode": 1}, inputs=_stroke_inputs,
+                   outs=("F", "F_stop", "d_belt", "omega_gen", "i_gen", "E_mech", "E_elec", "E_loss"),
+                   reached=lambda h: h.get("stop_hits") >= 1,
+                   other_init={"load_mode": 1, "backlash": 0.002}, other_inputs={"x": 0.01, "v": 0.05}),
+}
+
+
+@pytest.fixture(params=MODELS)
+def model(request):
+    return request.param
+
+
+def test_refused_step_leaves_the_state_as_it_was(model, fmi):
+    """After a refused step (too many substeps, then a communication point that is not
+    the FMU's time) the instance is the one before it: the same step with sane
+    arguments gives what a fresh instance gives."""
+    run = STATE_RUNS[model]
+    ref = Host(model, fmi)
+    ref.init(**run["init"])
+    ref.set(**run["inputs"](100))
     ref.step(0.0, 1e-3)
-    expect = [ref.get(n) for n in ("v_bus", "soc", "E_in", "E_loss")]
+    expect = ref.get_many(run["outs"])
     ref.free()
-    h = Host("BatteryCircuit", fmi)
-    h.init(soc0=0.6)
-    h.set(i_in=5.0)
+    h = Host(model, fmi)
+    h.init(**run["init"])
+    h.set(**run["inputs"](100))
     with pytest.raises(FMICallException):
         h.step(0.0, 1e-3 * 100_001 * 10)        # too many substeps: refused before any physics
     with pytest.raises(FMICallException):
         h.step(5e-4, 1e-3)                      # not the FMU's time
     h.step(0.0, 1e-3)
-    assert [h.get(n) for n in ("v_bus", "soc", "E_in", "E_loss")] == expect
+    assert h.get_many(run["outs"]) == expect
     h.free()
 
 
-def _drive(h, k0, k1, h_step=1e-3):
+def _drive(h, k0, k1, model, h_step=1e-3):
+    """doStep(k h, h) for k0 <= k < k1 on the model's STATE_RUNS inputs; the compared
+    outputs after each step."""
+    run = STATE_RUNS[model]
     out = []
     for k in range(k0, k1):
-        h.set(i_in=20.0 + 15.0 * math.sin(0.01 * k))
+        h.set(**run["inputs"](k))
         h.step(k * h_step, h_step)
-        out.append([h.get(n) for n in ("v_bus", "soc", "E_in", "E_loss", "E_stored", "i_dump")])
+        out.append(h.get_many(run["outs"]))
     return out
 
 
-def test_fmu_state_round_trip_is_bit_exact(fmi):
+def test_fmu_state_round_trip_is_bit_exact(model, fmi):
     """get/set and serialise/deserialise (into a second instance) replay the run bit for
-    bit, through the cut-off (soc0 0.999)."""
-    a = Host("BatteryCircuit", fmi, name="a")
-    a.init(soc0=0.999)
-    _drive(a, 0, 200)
+    bit, through the regime of STATE_RUNS (the battery's cut-off, the absorber's bump
+    stop)."""
+    run = STATE_RUNS[model]
+    a = Host(model, fmi, name="a")
+    a.init(**run["init"])
+    _drive(a, 0, 200, model)
     state = a.fmu.getFMUState() if fmi == 3 else a.fmu.getFMUstate()
     blob = a.fmu.serializeFMUState(state) if fmi == 3 else a.fmu.serializeFMUstate(state)
-    first = _drive(a, 200, 700)
-    assert a.get("cutoffs") == 1
+    first = _drive(a, 200, 700, model)
+    assert run["reached"](a)
     (a.fmu.setFMUState if fmi == 3 else a.fmu.setFMUstate)(state)
-    assert _drive(a, 200, 700) == first
-    b = Host("BatteryCircuit", fmi, name="b")
-    b.init()
+    assert _drive(a, 200, 700, model) == first
+    b = Host(model, fmi, name="b")
+    b.init(**run["other_init"])
     s2 = (b.fmu.deserializeFMUState if fmi == 3 else b.fmu.deSerializeFMUstate)(blob)
     (b.fmu.setFMUState if fmi == 3 else b.fmu.setFMUstate)(s2)
-    assert _drive(b, 200, 700) == first
+    assert _drive(b, 200, 700, model) == first
     (a.fmu.freeFMUState if fmi == 3 else a.fmu.freeFMUstate)(state)
     a.free()
     b.free()
 
 
-def test_foreign_or_damaged_state_is_refused():
-    a2, a3 = Host("BatteryCircuit", 2), Host("BatteryCircuit", 3)
+def test_foreign_or_damaged_state_is_refused(model):
+    """deSerializeFMUstate refuses (fmi2Error, one log line saying why) the other FMI
+    version's state, a truncated blob, bytes that are no state, and one changed byte
+    (the checksum); the instance steps on."""
+    a2, a3 = Host(model, 2), Host(model, 3)
     a2.init()
     a3.init()
     blob2 = bytes(a2.fmu.serializeFMUstate(a2.fmu.getFMUstate()))
     blob3 = bytes(a3.fmu.serializeFMUState(a3.fmu.getFMUState()))
+    k = len(blob2) // 2
     cases = {
-        "other FMI version": (blob3, "saved by a different build of BatteryCircuit"),
+        "other FMI version": (blob3, f"saved by a different build of {model}"),
         "truncated": (blob2[:-8], "bytes, a state of this FMU has"),
         "not a state": (b"\0" * 64, "is not a valid FMU state"),
-        "changed byte": (blob2[:300] + bytes([blob2[300] ^ 1]) + blob2[301:], "checksum"),
+        "changed byte": (blob2[:k] + bytes([blob2[k] ^ 1]) + blob2[k + 1:], "checksum"),
     }
     for case, (blob, words) in cases.items():
         a2.log.clear()
         with pytest.raises(FMICallException) as e:
             a2.fmu.deSerializeFMUstate(blob)
         assert _status(e) == 3, case
-        assert words in a2.messages()[-1], (case, a2.messages())
-    a2.set(i_in=1.0)
+        assert len(a2.messages()) == 1 and words in a2.messages()[0], (case, a2.messages())
+    a2.set(**STATE_RUNS[model]["inputs"](0))
     a2.step(0.0, 1e-3)
     a2.free()
     a3.free()
 
 
-def test_instances_are_independent(fmi):
-    """Two instances stepped alternately with different inputs give what each gives
-    alone."""
-    alone = Host("BatteryCircuit", fmi)
-    alone.init(soc0=0.999)
-    ref = _drive(alone, 0, 300)
+def test_instances_are_independent(model, fmi):
+    """Two instances stepped alternately with different parameters and inputs: the first
+    gives what it gives alone."""
+    run = STATE_RUNS[model]
+    alone = Host(model, fmi)
+    alone.init(**run["init"])
+    ref = _drive(alone, 0, 300, model)
     alone.free()
-    a, b = Host("BatteryCircuit", fmi, name="a"), Host("BatteryCircuit", fmi, name="b")
-    a.init(soc0=0.999)
-    b.init(C_bus=0.5)
+    a, b = Host(model, fmi, name="a"), Host(model, fmi, name="b")
+    a.init(**run["init"])
+    b.init(**run["other_init"])
     got = []
     for k in range(300):
-        got += _drive(a, k, k + 1)
-        b.set(i_in=3.0)
+        got += _drive(a, k, k + 1, model)
+        b.set(**run["other_inputs"])
         b.step(k * 1e-3, 1e-3)
     assert got == ref
+    assert b.get_many(run["outs"]) != ref[-1]
     a.free()
     b.free()
 
