@@ -20,7 +20,8 @@ against the Python FMUs and against what a user of a C FMU expects.
   build of the same C host under wine gives the Linux numbers; the aarch64 Linux and
   macOS binaries are shared libraries of their architecture exporting every FMI
   function (symbol tables parsed here); a binary built from the FMU's own sources/
-  gives the same numbers; the committed FMUs are what the sources build.
+  gives the same numbers (FMI 2.0 SpEhsa, FMI 3.0 BatteryCircuit; the build descriptions
+  of all name all their sources); the committed FMUs are what the sources build.
 """
 
 import atexit
@@ -914,32 +915,75 @@ def test_windows_dll_under_wine_gives_the_linux_numbers(linux_host_run):
 
 # ------------------------------------------------------------------ sources, staleness
 
-def test_binary_built_from_the_fmus_own_sources_gives_the_same_numbers(tmp_path):
-    """gcc on sources/ as buildDescription.xml lists it (files, include directories,
-    options) and the FMI headers: the FMI 3.0 FMU with that binary gives the zig
-    binary's numbers to the last bit."""
-    src_fmu = native_fmu("BatteryCircuit", 3)
+#: the options docs/native.md gives for building sources/ by hand (FMI 2.0 has no
+#: build description; the FMI 3.0 FMU's buildDescription.xml names the same)
+DOC_OPTIONS = "-O2 -ffp-contract=off -fvisibility=hidden"
+
+
+def _source_build(sources, fmi):
+    """(source files, -I flags, options) for compiling an extracted FMU's sources/:
+    FMI 3.0 as its buildDescription.xml lists them; FMI 2.0 as docs/native.md says
+    (every .c file, every directory as an include directory, DOC_OPTIONS)."""
+    if fmi == 3:
+        sfs = ET.parse(sources / "buildDescription.xml").getroot().find("BuildConfiguration/SourceFileSet")
+        assert sfs.get("compilerOptions") == DOC_OPTIONS
+        return ([f.get("name") for f in sfs.iter("SourceFile")],
+                [f"-I{i.get('name')}" for i in sfs.iter("IncludeDirectory")], sfs.get("compilerOptions"))
+    files = sorted(p.relative_to(sources).as_posix() for p in sources.rglob("*.c"))
+    assert "src/fmi2Functions.c" in files and not any("fmi3" in f for f in files)
+    dirs = sorted({p.parent.relative_to(sources).as_posix() for p in sources.rglob("*.[ch]")})
+    return files, [f"-I{d}" for d in dirs], DOC_OPTIONS
+
+
+@pytest.mark.parametrize("model, fmi", [("SpEhsa", 2), ("BatteryCircuit", 3)])
+def test_binary_built_from_the_fmus_own_sources_gives_the_same_numbers(model, fmi, tmp_path):
+    """gcc on sources/ alone (as _source_build reads them) and the FMI headers: the FMU
+    with that x86_64 Linux binary gives the zig binary's numbers to the last bit, every
+    output at every step (BatteryCircuit through the cut-off, SpEhsa onto the end stops).
+    Two of the four FMUs (both glue files, both models: a gcc build costs ~5 s here);
+    test_sources_of_every_fmu_are_complete covers what the other two would add."""
+    src_fmu = native_fmu(model, fmi)
     d = tmp_path / "fmu"
     zipfile.ZipFile(src_fmu).extractall(d)
-    bd = ET.parse(d / "sources" / "buildDescription.xml").getroot()
-    sfs = bd.find("BuildConfiguration/SourceFileSet")
-    files = [f.get("name") for f in sfs.iter("SourceFile")]
-    incs = [f"-I{i.get('name')}" for i in sfs.iter("IncludeDirectory")]
-    so = d / "binaries" / "x86_64-linux" / "BatteryCircuit.so"
+    files, incs, options = _source_build(d / "sources", fmi)
+    so = d / "binaries" / ("linux64" if fmi == 2 else "x86_64-linux") / f"{model}.so"
     so.unlink()
-    subprocess.run(["gcc", "-std=c99", *sfs.get("compilerOptions").split(), "-shared", "-fPIC", *incs,
+    require_tool("gcc")
+    subprocess.run(["gcc", "-std=c99", *options.split(), "-shared", "-fPIC", *incs,
                     f"-I{FMI_HEADERS}", *files, "-o", str(so), "-lm"], cwd=d / "sources", check=True)
     rebuilt = tmp_path / "rebuilt.fmu"
     with zipfile.ZipFile(rebuilt, "w") as zf:
         for p in sorted(d.rglob("*")):
             if p.is_file():
                 zf.write(p, p.relative_to(d).as_posix())
-    start, i_fn, n, h, _ = _battery_cases()["cut-off, dump latched"]
-    outs = _outputs("BatteryCircuit")
-    a = _simulate(src_fmu, start, i_fn, n, h, outs)
-    b = _simulate(rebuilt, start, i_fn, n, h, outs)
-    for name in outs:
+    if model == "BatteryCircuit":
+        start, i_fn, n, h, check = _battery_cases()["cut-off, dump latched"]
+        outs = _outputs(model)
+        a = _simulate(src_fmu, start, i_fn, n, h, outs)
+        b = _simulate(rebuilt, start, i_fn, n, h, outs)
+    else:
+        params, x_fn, R_load, v_bus, n, check = _spehsa_cases()["end stops"]
+        a = _drive_spehsa(src_fmu, fmi, params, x_fn, R_load, v_bus, n)
+        b = _drive_spehsa(rebuilt, fmi, params, x_fn, R_load, v_bus, n)
+    assert check(b)
+    for name in _outputs(model):
         assert max_rel_diff(a[name], b[name]) == 0.0, name
+
+
+def test_sources_of_every_fmu_are_complete(model, tmp_path):
+    """Both FMUs of the model ship the same sources/ but for the FMI glue file, and the
+    FMI 3.0 build description names every .c file and every directory of them, with
+    the options docs/native.md gives: what the by-hand build of the test above reads."""
+    got = {}
+    for fmi in (2, 3):
+        d = tmp_path / f"fmi{fmi}"
+        zipfile.ZipFile(native_fmu(model, fmi)).extractall(d)
+        got[fmi] = _source_build(d / "sources", fmi)
+    files2, incs2, _ = got[2]
+    files3, incs3, options3 = got[3]
+    assert [f.replace("fmi2", "fmi3") for f in files2] == sorted(files3)
+    assert sorted(incs3) == incs2 and options3 == DOC_OPTIONS
+    assert (tmp_path / "fmi2" / "sources" / "include" / "guid.h").is_file()
 
 
 @pytest.mark.parametrize("model", MODELS)
