@@ -20,7 +20,8 @@ against the Python FMUs and against what a user of a C FMU expects.
   build of the same C host under wine gives the Linux numbers; the aarch64 Linux and
   macOS binaries are shared libraries of their architecture exporting every FMI
   function (symbol tables parsed here); a binary built from the FMU's own sources/
-  gives the same numbers; the committed FMUs are what the sources build.
+  gives the same numbers (FMI 2.0 SpEhsa, FMI 3.0 BatteryCircuit; the build descriptions
+  of all name all their sources); the committed FMUs are what the sources build.
 """
 
 import atexit
@@ -46,7 +47,7 @@ from fmu_src.BatteryCircuit import BatteryCircuit
 from fmu_src.battery.params import DEFAULTS as BATTERY_DEFAULTS
 from harness import native_build
 
-from conftest import FMUS, ROOT
+from conftest import FMUS, ROOT, require_tool
 
 NATIVE = FMUS / "native"
 MODELS = sorted(native_build.MODELS)
@@ -530,98 +531,141 @@ def test_wrong_guid_gives_no_instance(fmi):
         Host("BatteryCircuit", fmi, guid="{00000000-0000-0000-0000-000000000001}")
 
 
-def test_refused_step_leaves_the_state_as_it_was(fmi):
-    """After the envelope refusal the instance is the one before the step: the same
-    step with a sane input gives what a fresh instance gives."""
-    ref = Host("BatteryCircuit", fmi)
-    ref.init(soc0=0.6)
-    ref.set(i_in=5.0)
+def _battery_inputs(k):
+    return {"i_in": 20.0 + 15.0 * math.sin(0.01 * k)}
+
+
+def _stroke_inputs(k, h=1e-3):
+    """a 26 mm, 1 Hz stroke about 20 mm: onto the bump stop at 0.25 s (the exact x')"""
+    w = 2.0 * math.pi
+    return {"x": 0.02 + 0.026 * math.sin(w * k * h), "v": 0.026 * w * math.cos(w * k * h)}
+
+
+#: per model, for the state and instance tests: the start values of the run, its
+#: inputs at step k, the outputs compared, what it must reach by step 700, and a second
+#: instance's different start values and fixed inputs
+STATE_RUNS = {
+    "BatteryCircuit": dict(init={"soc0": 0.999}, inputs=_battery_inputs,
+                           outs=("v_bus", "soc", "E_in", "E_loss", "E_stored", "i_dump"),
+                           reached=lambda h: h.get("cutoffs") == 1,
+                           other_init={"C_bus": 0.5}, other_inputs={"i_in": 3.0}),
+    "SpEhsa": dict(init={"load_mode": 1}, inputs=_stroke_inputs,
+                   outs=("F", "F_stop", "d_belt", "omega_gen", "i_gen", "E_mech", "E_elec", "E_loss"),
+                   reached=lambda h: h.get("stop_hits") >= 1,
+                   other_init={"load_mode": 1, "backlash": 0.002}, other_inputs={"x": 0.01, "v": 0.05}),
+}
+
+
+@pytest.fixture(params=MODELS)
+def model(request):
+    return request.param
+
+
+def test_refused_step_leaves_the_state_as_it_was(model, fmi):
+    """After a refused step (too many substeps, then a communication point that is not
+    the FMU's time) the instance is the one before it: the same step with sane
+    arguments gives what a fresh instance gives."""
+    run = STATE_RUNS[model]
+    ref = Host(model, fmi)
+    ref.init(**run["init"])
+    ref.set(**run["inputs"](100))
     ref.step(0.0, 1e-3)
-    expect = [ref.get(n) for n in ("v_bus", "soc", "E_in", "E_loss")]
+    expect = ref.get_many(run["outs"])
     ref.free()
-    h = Host("BatteryCircuit", fmi)
-    h.init(soc0=0.6)
-    h.set(i_in=5.0)
+    h = Host(model, fmi)
+    h.init(**run["init"])
+    h.set(**run["inputs"](100))
     with pytest.raises(FMICallException):
         h.step(0.0, 1e-3 * 100_001 * 10)        # too many substeps: refused before any physics
     with pytest.raises(FMICallException):
         h.step(5e-4, 1e-3)                      # not the FMU's time
     h.step(0.0, 1e-3)
-    assert [h.get(n) for n in ("v_bus", "soc", "E_in", "E_loss")] == expect
+    assert h.get_many(run["outs"]) == expect
     h.free()
 
 
-def _drive(h, k0, k1, h_step=1e-3):
+def _drive(h, k0, k1, model, h_step=1e-3):
+    """doStep(k h, h) for k0 <= k < k1 on the model's STATE_RUNS inputs; the compared
+    outputs after each step."""
+    run = STATE_RUNS[model]
     out = []
     for k in range(k0, k1):
-        h.set(i_in=20.0 + 15.0 * math.sin(0.01 * k))
+        h.set(**run["inputs"](k))
         h.step(k * h_step, h_step)
-        out.append([h.get(n) for n in ("v_bus", "soc", "E_in", "E_loss", "E_stored", "i_dump")])
+        out.append(h.get_many(run["outs"]))
     return out
 
 
-def test_fmu_state_round_trip_is_bit_exact(fmi):
+def test_fmu_state_round_trip_is_bit_exact(model, fmi):
     """get/set and serialise/deserialise (into a second instance) replay the run bit for
-    bit, through the cut-off (soc0 0.999)."""
-    a = Host("BatteryCircuit", fmi, name="a")
-    a.init(soc0=0.999)
-    _drive(a, 0, 200)
+    bit, through the regime of STATE_RUNS (the battery's cut-off, the absorber's bump
+    stop)."""
+    run = STATE_RUNS[model]
+    a = Host(model, fmi, name="a")
+    a.init(**run["init"])
+    _drive(a, 0, 200, model)
     state = a.fmu.getFMUState() if fmi == 3 else a.fmu.getFMUstate()
     blob = a.fmu.serializeFMUState(state) if fmi == 3 else a.fmu.serializeFMUstate(state)
-    first = _drive(a, 200, 700)
-    assert a.get("cutoffs") == 1
+    first = _drive(a, 200, 700, model)
+    assert run["reached"](a)
     (a.fmu.setFMUState if fmi == 3 else a.fmu.setFMUstate)(state)
-    assert _drive(a, 200, 700) == first
-    b = Host("BatteryCircuit", fmi, name="b")
-    b.init()
+    assert _drive(a, 200, 700, model) == first
+    b = Host(model, fmi, name="b")
+    b.init(**run["other_init"])
     s2 = (b.fmu.deserializeFMUState if fmi == 3 else b.fmu.deSerializeFMUstate)(blob)
     (b.fmu.setFMUState if fmi == 3 else b.fmu.setFMUstate)(s2)
-    assert _drive(b, 200, 700) == first
+    assert _drive(b, 200, 700, model) == first
     (a.fmu.freeFMUState if fmi == 3 else a.fmu.freeFMUstate)(state)
     a.free()
     b.free()
 
 
-def test_foreign_or_damaged_state_is_refused():
-    a2, a3 = Host("BatteryCircuit", 2), Host("BatteryCircuit", 3)
+def test_foreign_or_damaged_state_is_refused(model):
+    """deSerializeFMUstate refuses (fmi2Error, one log line saying why) the other FMI
+    version's state, a truncated blob, bytes that are no state, and one changed byte
+    (the checksum); the instance steps on."""
+    a2, a3 = Host(model, 2), Host(model, 3)
     a2.init()
     a3.init()
     blob2 = bytes(a2.fmu.serializeFMUstate(a2.fmu.getFMUstate()))
     blob3 = bytes(a3.fmu.serializeFMUState(a3.fmu.getFMUState()))
+    k = len(blob2) // 2
     cases = {
-        "other FMI version": (blob3, "saved by a different build of BatteryCircuit"),
+        "other FMI version": (blob3, f"saved by a different build of {model}"),
         "truncated": (blob2[:-8], "bytes, a state of this FMU has"),
         "not a state": (b"\0" * 64, "is not a valid FMU state"),
-        "changed byte": (blob2[:300] + bytes([blob2[300] ^ 1]) + blob2[301:], "checksum"),
+        "changed byte": (blob2[:k] + bytes([blob2[k] ^ 1]) + blob2[k + 1:], "checksum"),
     }
     for case, (blob, words) in cases.items():
         a2.log.clear()
         with pytest.raises(FMICallException) as e:
             a2.fmu.deSerializeFMUstate(blob)
         assert _status(e) == 3, case
-        assert words in a2.messages()[-1], (case, a2.messages())
-    a2.set(i_in=1.0)
+        assert len(a2.messages()) == 1 and words in a2.messages()[0], (case, a2.messages())
+    a2.set(**STATE_RUNS[model]["inputs"](0))
     a2.step(0.0, 1e-3)
     a2.free()
     a3.free()
 
 
-def test_instances_are_independent(fmi):
-    """Two instances stepped alternately with different inputs give what each gives
-    alone."""
-    alone = Host("BatteryCircuit", fmi)
-    alone.init(soc0=0.999)
-    ref = _drive(alone, 0, 300)
+def test_instances_are_independent(model, fmi):
+    """Two instances stepped alternately with different parameters and inputs: the first
+    gives what it gives alone."""
+    run = STATE_RUNS[model]
+    alone = Host(model, fmi)
+    alone.init(**run["init"])
+    ref = _drive(alone, 0, 300, model)
     alone.free()
-    a, b = Host("BatteryCircuit", fmi, name="a"), Host("BatteryCircuit", fmi, name="b")
-    a.init(soc0=0.999)
-    b.init(C_bus=0.5)
+    a, b = Host(model, fmi, name="a"), Host(model, fmi, name="b")
+    a.init(**run["init"])
+    b.init(**run["other_init"])
     got = []
     for k in range(300):
-        got += _drive(a, k, k + 1)
-        b.set(i_in=3.0)
+        got += _drive(a, k, k + 1, model)
+        b.set(**run["other_inputs"])
         b.step(k * 1e-3, 1e-3)
     assert got == ref
+    assert b.get_many(run["outs"]) != ref[-1]
     a.free()
     b.free()
 
@@ -764,57 +808,86 @@ def test_fmpy_validate_is_clean(model):
 HOST_SRC = ROOT / "tests" / "c_host" / "fmi2_host.c"
 
 
-def _battery_inputs(path, n=1500):
+def _host_inputs(model, path, n=1500):
+    """The Real inputs of each step (name -> array), written to ``path`` as the host's
+    CSV (repr: round-trip exact). BatteryCircuit: 30 +- 20 A at 2 Hz from soc0 0.999,
+    through the cut-off; SpEhsa: a 12 mm, 5 Hz stroke sine with its exact velocity."""
     t = np.arange(n) * 1e-3
-    i_in = 30.0 + 20.0 * np.sin(2 * np.pi * 2 * t)
-    path.write_text("\n".join(repr(float(x)) for x in i_in) + "\n")
-    return i_in
+    if model == "BatteryCircuit":
+        cols = {"i_in": 30.0 + 20.0 * np.sin(2 * np.pi * 2 * t)}
+    else:
+        w = 2 * np.pi * 5.0
+        cols = {"x": 0.02 + 0.012 * np.sin(w * t), "v": 0.012 * w * np.cos(w * t)}
+    assert list(cols) == HOST_INPUTS[model]
+    rows = zip(*cols.values())
+    path.write_text("\n".join(",".join(repr(float(x)) for x in r) for r in rows) + "\n")
+    return cols
 
 
-def _host_run(cmd, fmu_dir, out, cwd=None, env=None, dir_arg=None):
+#: the host's -r settings (name -> value) and its -u inputs (the CSV's columns) per model
+HOST_PARAMS = {"BatteryCircuit": {"soc0": 0.999}, "SpEhsa": {}}
+HOST_INPUTS = {"BatteryCircuit": ["i_in"], "SpEhsa": ["x", "v"]}
+
+
+def _host_run(model, cmd, fmu_dir, out, cwd=None, env=None, dir_arg=None):
     md = read_model_description(str(fmu_dir))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     outs = [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
-    args = ["-d", dir_arg or str(fmu_dir), "-m", "BatteryCircuit", "-g", md.guid, "-h", "0.001",
-            "-r", f"{vr['soc0']}=0.999", "-u", str(vr["i_in"]), "-c", "inputs.csv",
-            "-y", ",".join(str(v.valueReference) for v in outs), "-o", out]
+    sets = [a for name, x in HOST_PARAMS[model].items() for a in ("-r", f"{vr[name]}={x!r}")]
+    args = ["-d", dir_arg or str(fmu_dir), "-m", model, "-g", md.guid, "-h", "0.001", *sets,
+            "-u", ",".join(str(vr[n]) for n in HOST_INPUTS[model]),
+            "-c", "inputs.csv", "-y", ",".join(str(v.valueReference) for v in outs), "-o", out]
     r = subprocess.run(cmd + args, capture_output=True, text=True, cwd=cwd, env=env, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     return np.loadtxt(Path(cwd or ".") / out, delimiter=",", skiprows=1), r
 
 
 @pytest.fixture(scope="module")
-def linux_host_run(tmp_path_factory):
-    """The BatteryCircuit FMI 2.0 FMU in the plain C host (gcc, no preload)."""
+def host_exe(tmp_path_factory):
+    """The plain C host, built once by gcc."""
     tmp = tmp_path_factory.mktemp("host")
     exe = tmp / "fmi2_host"
+    require_tool("gcc")
     subprocess.run(["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", f"-I{FMI_HEADERS}", str(HOST_SRC),
                     "-o", str(exe), "-ldl"], check=True)
+    return exe
+
+
+@pytest.fixture(scope="module", params=MODELS)
+def linux_host_run(request, host_exe, tmp_path_factory):
+    """The model's FMI 2.0 FMU in the plain C host (gcc, no preload)."""
+    model = request.param
+    tmp = tmp_path_factory.mktemp(f"host_{model}")
     fmu_dir = tmp / "fmu"
-    zipfile.ZipFile(native_fmu("BatteryCircuit", 2)).extractall(fmu_dir)
-    _battery_inputs(tmp / "inputs.csv")
+    zipfile.ZipFile(native_fmu(model, 2)).extractall(fmu_dir)
+    _host_inputs(model, tmp / "inputs.csv")
     env = {k: v for k, v in os.environ.items() if k != "LD_PRELOAD"}
-    data, r = _host_run([str(exe)], fmu_dir, "out.csv", cwd=tmp, env=env)
-    return tmp, fmu_dir, data
+    data, r = _host_run(model, [str(host_exe)], fmu_dir, "out.csv", cwd=tmp, env=env)
+    return model, tmp, fmu_dir, data
 
 
 def test_plain_c_host_runs_the_linux_binary_without_preload(linux_host_run):
     """Same numbers as FMPy gives for the same FMU, inputs and doStep arguments
-    (doStep(k h, h), as the host's -h), to the last bit."""
-    tmp, fmu_dir, data = linux_host_run
-    i_in = _battery_inputs(tmp / "inputs_again.csv")
-    h = Host("BatteryCircuit", 2)
+    (doStep(k h, h), as the host's -h), to the last bit (the same binary: no tolerance
+    is needed, none is allowed); each run reaches its regime (the battery's cut-off,
+    the absorber harvesting)."""
+    model, tmp, fmu_dir, data = linux_host_run
+    cols = _host_inputs(model, tmp / "inputs_again.csv")
+    h = Host(model, 2)
     outs = [v.name for v in h.md.modelVariables if v.causality == "output" and v.type == "Real"]
-    h.init(soc0=0.999, i_in=float(i_in[0]))
+    h.init(**HOST_PARAMS[model], **{name: float(x[0]) for name, x in cols.items()})
     ref = []
-    for k, x in enumerate(i_in):
-        h.set(i_in=float(x))
+    for k in range(len(next(iter(cols.values())))):
+        h.set(**{name: float(x[k]) for name, x in cols.items()})
         h.step(k * 0.001, 0.001)
         ref.append([h.get(n) for n in outs])
     h.free()
     ref = np.array(ref)
-    assert data.shape == (len(i_in), len(outs) + 1)
-    assert data[:, 1 + outs.index("i_dump")].max() > 10.0          # through the cut-off
+    assert data.shape == (len(ref), len(outs) + 1)
+    if model == "BatteryCircuit":
+        assert data[:, 1 + outs.index("i_dump")].max() > 10.0          # through the cut-off
+    else:
+        assert data[-1, 1 + outs.index("E_elec")] > 0.5                # harvesting
     for j, name in enumerate(outs):
         assert max_rel_diff(data[:, 1 + j], ref[:, j]) == 0.0, name
 
@@ -823,7 +896,7 @@ def test_windows_dll_under_wine_gives_the_linux_numbers(linux_host_run):
     """The Windows build of the same host (x86_64-w64-mingw32-gcc) runs win64/*.dll under
     wine; Windows' libm (UCRT) is not glibc's, so agreement is to round-off (1e-12
     relative), not to the bit."""
-    tmp, fmu_dir, linux = linux_host_run
+    model, tmp, fmu_dir, linux = linux_host_run
     wine = shutil.which("wine64") or shutil.which("wine")
     mingw = shutil.which("x86_64-w64-mingw32-gcc")
     if not (wine and mingw):
@@ -834,7 +907,7 @@ def test_windows_dll_under_wine_gives_the_linux_numbers(linux_host_run):
     exe = tmp / "fmi2_host.exe"
     subprocess.run([mingw, "-std=c99", "-O2", f"-I{FMI_HEADERS}", str(HOST_SRC), "-o", str(exe)], check=True)
     env = dict(os.environ, WINEDEBUG="-all", WINEPREFIX=str(Path.home() / ".wine-spehsa"))
-    data, _ = _host_run([wine, str(exe)], fmu_dir, "out_win.csv", cwd=tmp, env=env, dir_arg="fmu")
+    data, _ = _host_run(model, [wine, str(exe)], fmu_dir, "out_win.csv", cwd=tmp, env=env, dir_arg="fmu")
     assert data.shape == linux.shape
     for j in range(1, data.shape[1]):
         assert max_rel_diff(data[:, j], linux[:, j]) <= 1e-12, j
@@ -842,32 +915,75 @@ def test_windows_dll_under_wine_gives_the_linux_numbers(linux_host_run):
 
 # ------------------------------------------------------------------ sources, staleness
 
-def test_binary_built_from_the_fmus_own_sources_gives_the_same_numbers(tmp_path):
-    """gcc on sources/ as buildDescription.xml lists it (files, include directories,
-    options) and the FMI headers: the FMI 3.0 FMU with that binary gives the zig
-    binary's numbers to the last bit."""
-    src_fmu = native_fmu("BatteryCircuit", 3)
+#: the options docs/native.md gives for building sources/ by hand (FMI 2.0 has no
+#: build description; the FMI 3.0 FMU's buildDescription.xml names the same)
+DOC_OPTIONS = "-O2 -ffp-contract=off -fvisibility=hidden"
+
+
+def _source_build(sources, fmi):
+    """(source files, -I flags, options) for compiling an extracted FMU's sources/:
+    FMI 3.0 as its buildDescription.xml lists them; FMI 2.0 as docs/native.md says
+    (every .c file, every directory as an include directory, DOC_OPTIONS)."""
+    if fmi == 3:
+        sfs = ET.parse(sources / "buildDescription.xml").getroot().find("BuildConfiguration/SourceFileSet")
+        assert sfs.get("compilerOptions") == DOC_OPTIONS
+        return ([f.get("name") for f in sfs.iter("SourceFile")],
+                [f"-I{i.get('name')}" for i in sfs.iter("IncludeDirectory")], sfs.get("compilerOptions"))
+    files = sorted(p.relative_to(sources).as_posix() for p in sources.rglob("*.c"))
+    assert "src/fmi2Functions.c" in files and not any("fmi3" in f for f in files)
+    dirs = sorted({p.parent.relative_to(sources).as_posix() for p in sources.rglob("*.[ch]")})
+    return files, [f"-I{d}" for d in dirs], DOC_OPTIONS
+
+
+@pytest.mark.parametrize("model, fmi", [("SpEhsa", 2), ("BatteryCircuit", 3)])
+def test_binary_built_from_the_fmus_own_sources_gives_the_same_numbers(model, fmi, tmp_path):
+    """gcc on sources/ alone (as _source_build reads them) and the FMI headers: the FMU
+    with that x86_64 Linux binary gives the zig binary's numbers to the last bit, every
+    output at every step (BatteryCircuit through the cut-off, SpEhsa onto the end stops).
+    Two of the four FMUs (both glue files, both models: a gcc build costs ~5 s here);
+    test_sources_of_every_fmu_are_complete covers what the other two would add."""
+    src_fmu = native_fmu(model, fmi)
     d = tmp_path / "fmu"
     zipfile.ZipFile(src_fmu).extractall(d)
-    bd = ET.parse(d / "sources" / "buildDescription.xml").getroot()
-    sfs = bd.find("BuildConfiguration/SourceFileSet")
-    files = [f.get("name") for f in sfs.iter("SourceFile")]
-    incs = [f"-I{i.get('name')}" for i in sfs.iter("IncludeDirectory")]
-    so = d / "binaries" / "x86_64-linux" / "BatteryCircuit.so"
+    files, incs, options = _source_build(d / "sources", fmi)
+    so = d / "binaries" / ("linux64" if fmi == 2 else "x86_64-linux") / f"{model}.so"
     so.unlink()
-    subprocess.run(["gcc", "-std=c99", *sfs.get("compilerOptions").split(), "-shared", "-fPIC", *incs,
+    require_tool("gcc")
+    subprocess.run(["gcc", "-std=c99", *options.split(), "-shared", "-fPIC", *incs,
                     f"-I{FMI_HEADERS}", *files, "-o", str(so), "-lm"], cwd=d / "sources", check=True)
     rebuilt = tmp_path / "rebuilt.fmu"
     with zipfile.ZipFile(rebuilt, "w") as zf:
         for p in sorted(d.rglob("*")):
             if p.is_file():
                 zf.write(p, p.relative_to(d).as_posix())
-    start, i_fn, n, h, _ = _battery_cases()["cut-off, dump latched"]
-    outs = _outputs("BatteryCircuit")
-    a = _simulate(src_fmu, start, i_fn, n, h, outs)
-    b = _simulate(rebuilt, start, i_fn, n, h, outs)
-    for name in outs:
+    if model == "BatteryCircuit":
+        start, i_fn, n, h, check = _battery_cases()["cut-off, dump latched"]
+        outs = _outputs(model)
+        a = _simulate(src_fmu, start, i_fn, n, h, outs)
+        b = _simulate(rebuilt, start, i_fn, n, h, outs)
+    else:
+        params, x_fn, R_load, v_bus, n, check = _spehsa_cases()["end stops"]
+        a = _drive_spehsa(src_fmu, fmi, params, x_fn, R_load, v_bus, n)
+        b = _drive_spehsa(rebuilt, fmi, params, x_fn, R_load, v_bus, n)
+    assert check(b)
+    for name in _outputs(model):
         assert max_rel_diff(a[name], b[name]) == 0.0, name
+
+
+def test_sources_of_every_fmu_are_complete(model, tmp_path):
+    """Both FMUs of the model ship the same sources/ but for the FMI glue file, and the
+    FMI 3.0 build description names every .c file and every directory of them, with
+    the options docs/native.md gives: what the by-hand build of the test above reads."""
+    got = {}
+    for fmi in (2, 3):
+        d = tmp_path / f"fmi{fmi}"
+        zipfile.ZipFile(native_fmu(model, fmi)).extractall(d)
+        got[fmi] = _source_build(d / "sources", fmi)
+    files2, incs2, _ = got[2]
+    files3, incs3, options3 = got[3]
+    assert [f.replace("fmi2", "fmi3") for f in files2] == sorted(files3)
+    assert sorted(incs3) == incs2 and options3 == DOC_OPTIONS
+    assert (tmp_path / "fmi2" / "sources" / "include" / "guid.h").is_file()
 
 
 @pytest.mark.parametrize("model", MODELS)
