@@ -92,7 +92,6 @@ TESTS = {
 STALE = (
     "tests/test_fmi.py::test_build_is_reproducible_and_fmus_are_fresh",
     "tests/test_fmi.py::test_guid_changes_only_with_the_model",
-    "tests/test_battery.py::test_fmu_is_valid_and_fresh",
     "tests/test_motorcycle.py::test_fmu_is_built_from_these_sources",
     "tests/test_system.py::test_committed_ssp_and_ssd_are_current",
     "tests/test_model_description.py::test_content_guid_follows_the_content",

@@ -5,11 +5,9 @@ Coupled runs with SpEhsa are in test_fig19.py.
 
 import math
 import struct
-import zipfile
 
 import pytest
 from fmpy import read_model_description
-from fmpy.validation import validate_fmu
 
 from fmu_src.battery import cell, controller, coupling, ocv
 from fmu_src.battery.circuit import Circuit, circuit_state_names
@@ -289,18 +287,9 @@ def test_fmu_exchange_decays_below_and_grows_above_the_condition(ratio, steps):
 
 
 # ------------------------------------------------------------------ FMU
-def test_fmu_is_valid_and_fresh():
-    assert validate_fmu(str(FMU)) == []
-    with zipfile.ZipFile(FMU) as zf:
-        names = zf.namelist()
-    pkg = build.package_name("BatteryCircuit")
-    assert any(n.startswith(f"resources/{pkg}/battery/") for n in names), \
-        "fmus/BatteryCircuit.fmu is stale: run `python -m harness build --model BatteryCircuit`"
-
-
 def test_fmu_interface_contract():
     """Names, causalities and units other FMUs and users depend on (units defined and
-    descriptions present: tests/test_fmi.py, for every FMU)."""
+    descriptions present: tests/test_fmu_contract.py, for every FMU)."""
     md = read_model_description(str(FMU))
     v = {x.name: x for x in md.modelVariables}
     contract = {"i_in": ("input", "A"), "v_bus": ("output", "V"), "v_batt": ("output", "V"),
@@ -370,29 +359,6 @@ def test_fmu_state_round_trip_is_bit_identical(serialize):
     assert first == second
     assert first[0][-1] == 0 and first[-1][-1] == 1, "the replay crosses the cut-off"
     assert set(circuit_state_names()) >= {"v", "v1", "soc", "closed", "aux_on", "V_set", "E"}
-
-
-def test_two_instances_are_independent():
-    cur_a = [20.0] * 200
-    cur_b = [3.0 * (k % 7) for k in range(200)]
-    alone = []
-    for params_, cur in (({"soc0": 0.995, "Q_nom": 0.01}, cur_a), ({"soc0": 0.3}, cur_b)):
-        s = Slave(FMU, "alone", params=params_)
-        try:
-            alone.append(_drive(s, cur))
-        finally:
-            s.free()
-    a = Slave(FMU, "a", params={"soc0": 0.995, "Q_nom": 0.01})
-    b = Slave(FMU, "b", params={"soc0": 0.3})
-    try:
-        ra, rb = [], []
-        for ia, ib in zip(cur_a, cur_b):
-            ra += _drive(a, [ia])
-            rb += _drive(b, [ib])
-    finally:
-        a.free()
-        b.free()
-    assert ra == alone[0] and rb == alone[1]
 
 
 @pytest.mark.parametrize("bad, words", [

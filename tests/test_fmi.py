@@ -1,41 +1,18 @@
-"""SpEhsa as an FMI citizen: validator, units, build reproducibility, state, instances,
-bad input."""
+"""SpEhsa as an FMI citizen: build reproducibility, its GUID, its interface, its
+refusals and warnings. (What every FMU keeps, validator, units, state, instances,
+reset, out-of-range values: tests/test_fmu_contract.py.)"""
 
 import math
 import shutil
 import zipfile
-import xml.etree.ElementTree as ET
 
 import pytest
 from fmpy import read_model_description
-from fmpy.validation import validate_fmu
 
 from harness import build
 from harness.fmi_host import FmiError, Slave
 
 ALL_FMUS = sorted(build.FMUS.glob("*.fmu"))
-
-
-@pytest.mark.parametrize("fmu", ALL_FMUS, ids=[f.stem for f in ALL_FMUS])
-def test_validator_reports_nothing(fmu):
-    assert validate_fmu(str(fmu)) == []
-
-
-@pytest.mark.parametrize("fmu", ALL_FMUS, ids=[f.stem for f in ALL_FMUS])
-def test_units_descriptions_and_flags(fmu):
-    with zipfile.ZipFile(fmu) as zf:
-        root = ET.fromstring(zf.read("modelDescription.xml"))
-    defined = {u.get("name") for u in root.iter("Unit")}
-    for sv in root.iter("ScalarVariable"):
-        assert sv.get("description"), sv.get("name")
-        real = sv.find("Real")
-        if real is not None:
-            assert real.get("unit") in defined, sv.get("name")
-    cs = root.find("CoSimulation")
-    assert cs.get("needsExecutionTool") == "false"
-    assert cs.get("canGetAndSetFMUstate") == "true"
-    assert cs.get("canSerializeFMUstate") == "true"
-    assert root.find("ModelStructure/InitialUnknowns") is not None
 
 
 def test_interface_contract(spehsa_fmu):
@@ -108,65 +85,6 @@ def _run(slave, k0, k1, h=1e-3):
         slave.step(h)
         rows.append(out.get())
     return rows
-
-
-@pytest.mark.parametrize("serialize", [False, True])
-def test_state_round_trip_is_bit_identical(spehsa_fmu, serialize):
-    s = Slave(spehsa_fmu, "state", params={"output_mode": 2, "backlash": 3e-4},
-              start_values=dict(zip(("x", "v"), _sine_inputs(0))))
-    try:
-        _run(s, 0, 300)
-        state = s.fmu.getFMUstate()
-        if serialize:
-            blob = s.fmu.serializeFMUstate(state)
-            s.fmu.freeFMUstate(state)
-            state = s.fmu.deSerializeFMUstate(blob)
-        t1 = s.t
-        first = _run(s, 300, 700)
-        s.fmu.setFMUstate(state)
-        s.t = t1
-        again = _run(s, 300, 700)
-        assert first == again
-    finally:
-        s.free()
-
-
-def test_two_instances_are_independent(spehsa_fmu):
-    def solo(params):
-        s = Slave(spehsa_fmu, "solo", params=params, start_values=dict(zip(("x", "v"), _sine_inputs(0))))
-        try:
-            return _run(s, 0, 400)
-        finally:
-            s.free()
-    pa, pb = {"load_mode": 0}, {"load_mode": 1, "T_cu": 0.0}
-    ref_a, ref_b = solo(pa), solo(pb)
-    a = Slave(spehsa_fmu, "a", params=pa, start_values=dict(zip(("x", "v"), _sine_inputs(0))))
-    b = Slave(spehsa_fmu, "b", params=pb, start_values=dict(zip(("x", "v"), _sine_inputs(0))))
-    try:
-        ra, rb = [], []
-        for k in range(400):
-            ra += _run(a, k, k + 1)
-            rb += _run(b, k, k + 1)
-        assert ra == ref_a and rb == ref_b
-        assert ra != rb
-    finally:
-        a.free()
-        b.free()
-
-
-def test_reset_gives_a_fresh_instance(spehsa_fmu):
-    s = Slave(spehsa_fmu, "reset", start_values=dict(zip(("x", "v"), _sine_inputs(0))))
-    try:
-        first = _run(s, 0, 200)
-        s.fmu.reset()
-        s.fmu.setupExperiment(startTime=0.0)
-        s.fmu.enterInitializationMode()
-        s.set(dict(zip(("x", "v"), _sine_inputs(0))))
-        s.fmu.exitInitializationMode()
-        s.t = 0.0
-        assert _run(s, 0, 200) == first
-    finally:
-        s.free()
 
 
 @pytest.mark.parametrize("name,value", [("x", math.nan), ("v", math.inf), ("v", -math.inf)])

@@ -68,6 +68,9 @@ def inputs(model, k, h=H, variant=0):
     raise KeyError(f"no inputs for {model}: add them here")
 
 
+#: parameters of the instances the tests run (default: the FMU's defaults): SpEhsa with
+#: backlash and the extrapolated force output, whose state holds the most
+PARAMS = {"SpEhsa": {"output_mode": 2, "backlash": 3e-4}}
 #: parameters of the second instance (another state for the same FMU)
 VARIANT_PARAMS = {"SpEhsa": {"load_mode": 1}, "Motorcycle4Dof": {"rear_damper": 1},
                   "BatteryCircuit": {"soc0": 0.3}, "RoadProfile": {"seed": 2, "speed": 90.0}}
@@ -97,7 +100,8 @@ class Instance:
         self.fmu = cls(guid=token, unzipDirectory=unzipped(path), modelIdentifier=self.model, instanceName=name)
         self.fmu.instantiate()
         self.t = 0.0
-        self.params, self.start = dict(params or {}), dict(start if start is not None else inputs(self.model, 0))
+        self.params = dict(PARAMS.get(self.model, {}) if params is None else params)
+        self.start = dict(start if start is not None else inputs(self.model, 0))
         if init:
             self.initialise()
 
@@ -275,7 +279,7 @@ def test_two_instances_are_independent(fmu):
     model = _model(fmu)
     pb = VARIANT_PARAMS[model]
     alone = []
-    for name, params, variant in (("alone_a", {}, 0), ("alone_b", pb, 1)):
+    for name, params, variant in (("alone_a", None, 0), ("alone_b", pb, 1)):
         s = Instance(fmu, name, params=params, start=inputs(model, 0, variant=variant))
         try:
             alone.append(s.run(0, 300, variant))

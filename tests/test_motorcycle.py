@@ -408,10 +408,10 @@ def test_oil_damper_mode():
     assert oil["E_rear"][-1] == pytest.approx(-host["W_shock"][-1], rel=0.02)
 
 
-def test_fmi_validator_and_variables():
+def test_interface_causalities():
+    """The names and causalities hosts connect to (validator, units and descriptions:
+    tests/test_fmu_contract.py, for every FMU)."""
     from fmpy import read_model_description
-    from fmpy.validation import validate_fmu
-    assert validate_fmu(str(FMU)) == []
     md = read_model_description(str(FMU))
     names = {v.name: v for v in md.modelVariables}
     for n_ in INPUTS:
@@ -422,66 +422,6 @@ def test_fmi_validator_and_variables():
     for n_ in ("k_tyre_front", "k_tyre_rear", "c_tyre_front", "c_tyre_rear", "wheelbase",
                "leverage_ratio", "rear_damper"):
         assert names[n_].causality == "parameter", n_
-    for v in md.modelVariables:
-        assert v.description
-        if v.type == "Real":
-            assert v.unit, v.name
-
-
-def test_state_round_trip_bit_identical():
-    h = 1e-3
-    zf, zr = road_samples(bump(), 20 / 3.6, h, 900)
-    s = Slave(FMU, "rt")
-    try:
-        inp, out = s.port(INPUTS), s.port(OUTPUTS)
-
-        def go(k0, k1):
-            rows = []
-            for k in range(k0, k1):
-                x, v = out.get()[:2]
-                inp.set((zf[k], zr[k], (zf[k + 1] - zf[k]) / h, (zr[k + 1] - zr[k]) / h, 800.0 * v))
-                s.step(h)
-                rows.append(out.get())
-            return rows
-        go(0, 300)
-        state = s.fmu.getFMUstate()
-        t = s.t
-        first = go(300, 900)
-        s.fmu.setFMUstate(state)
-        s.t = t
-        again = go(300, 900)
-        assert first == again
-        ser = s.fmu.serializeFMUstate(state)
-        s.fmu.setFMUstate(s.fmu.deSerializeFMUstate(ser))
-        s.t = t
-        assert go(300, 900) == first
-        s.fmu.freeFMUstate(state)
-    finally:
-        s.free()
-
-
-def test_two_instances_independent():
-    h, n = 1e-3, 600
-    za, zb = road_samples(bump(), 20 / 3.6, h, n)
-    alone_a = run_fmu(za, zb, h, params={"rear_damper": 1}, name="a")
-    alone_b = run_fmu(zb, za, h, params={"k_tyre_front": 2e5}, shock=ehsa_like, name="b")
-    A = Slave(FMU, "A", params={"rear_damper": 1})
-    B = Slave(FMU, "B", params={"k_tyre_front": 2e5})
-    try:
-        ia, oa, ib, ob = A.port(INPUTS), A.port(OUTPUTS), B.port(INPUTS), B.port(OUTPUTS)
-        prev_b = dict(zip(OUTPUTS, ob.get()))
-        for k in range(n):
-            ia.set((za[k], zb[k], (za[k + 1] - za[k]) / h, (zb[k + 1] - zb[k]) / h, 0.0))
-            ib.set((zb[k], za[k], (zb[k + 1] - zb[k]) / h, (za[k + 1] - za[k]) / h, ehsa_like(prev_b)))
-            A.step(h)
-            B.step(h)
-            ra, rb = oa.get(), ob.get()
-            prev_b = dict(zip(OUTPUTS, rb))
-            assert ra == [alone_a[o][k] for o in OUTPUTS]
-            assert rb == [alone_b[o][k] for o in OUTPUTS]
-    finally:
-        A.free()
-        B.free()
 
 
 @pytest.mark.parametrize("bad, words", [

@@ -326,9 +326,8 @@ def test_table_provenance():
         assert p.check(p.value) is None, p.name
 
 
-def test_fmu_validates():
-    from fmpy.validation import validate_fmu
-    assert validate_fmu(str(FMU)) == []
+def test_fmu_declares_its_outputs():
+    """(Validator, units, state, instances: tests/test_fmu_contract.py, for every FMU.)"""
     with zipfile.ZipFile(FMU) as zf:
         md = zf.read("modelDescription.xml").decode()
     for name in OUTPUTS:
@@ -394,60 +393,6 @@ def test_bad_parameters_refused(bad, needle):
         Slave(FMU, "bad", params=bad)
     assert needle in str(e.value)
     assert "refused" in str(e.value)
-
-
-def test_two_instances_independent():
-    pa = {"seed": 1, "speed": 40.0}
-    pb = {"seed": 2, "speed": 90.0, "road_class": 4}
-    a = Slave(FMU, "a", params=pa)
-    b = Slave(FMU, "b", params=pb)
-    try:
-        pta, ptb = a.port(OUTPUTS), b.port(OUTPUTS)
-        ra, rb = [], []
-        for k in range(800):
-            a.step(1e-3)
-            ra.append(pta.get())
-            if k % 2 == 0:          # b steps at half the rate
-                b.step(2e-3)
-                rb.append(ptb.get())
-    finally:
-        a.free()
-        b.free()
-    assert np.array_equal(np.array(ra), run_physics(params(**pa), 1e-3, 800))
-    assert np.array_equal(np.array(rb), run_physics(params(**pb), 2e-3, 400))
-
-
-def test_fmu_state_round_trip():
-    s = Slave(FMU, "state", params={"seed": 6, "road_class": 3})
-    try:
-        port = s.port(OUTPUTS)
-        for _ in range(300):
-            s.step(1e-3)
-        state = s.fmu.getFMUstate()
-        blob = s.fmu.serializeFMUstate(state)
-        t_saved = s.t
-        first = []
-        for _ in range(300):
-            s.step(1e-3)
-            first.append(port.get())
-        s.fmu.setFMUstate(state)
-        s.t = t_saved
-        assert port.get() != first[-1]
-        second = []
-        for _ in range(300):
-            s.step(1e-3)
-            second.append(port.get())
-        assert first == second                              # bit-identical
-        s.fmu.setFMUstate(s.fmu.deSerializeFMUstate(blob))
-        s.t = t_saved
-        third = []
-        for _ in range(300):
-            s.step(1e-3)
-            third.append(port.get())
-        assert first == third
-        s.fmu.freeFMUstate(state)
-    finally:
-        s.free()
 
 
 def test_docs_table_is_current():

@@ -30,6 +30,13 @@ kinematics is the static values plus y. The rows are compiled once per regime an
 length into straight-line Python (compile_rows). step() writes out the common case (one
 piece, no regime change, no stop): _advance and its halving take over otherwise. ``s``,
 ``a_body`` and ``P`` are worked out on first read after a step (hosts read few outputs).
+
+The written-out common case copies _kinematics, the tyre half of regime() and _outputs()
+into step(): composed of those methods instead, the step costs 8 % more (callgrind,
+benchmarks/bench_vehicle.py: 79.2 k against 73.0 k Ir per step on a class B road with the
+oil damper). tests/test_vehicle_fast_path.py checks step() against that composition bit
+for bit over bumps with contact loss and stops, random roads and long steps: a change to
+one of the three rules must be made in step() too, and that test says where it was not.
 """
 
 import math
@@ -281,16 +288,37 @@ class Motorcycle:
         # the road's jump, the tyre deflection rates the step of the road rates
         v_f += dzf - dzf0
         v_r += dzr - dzr0
-        self.y = (e_f, v_f, e_r, v_r, e_s, v_s, e_x, v_x, zf, zr)
+        y = self.y = (e_f, v_f, e_r, v_r, e_s, v_s, e_x, v_x, zf, zr)
         if self.mode != 0:
             F = 0.0
         self.u = (dzf, dzr, F, 1.0)
-        self._kin = self._kinematics(self.y)
-        # only the tyres can change regime here: the strokes and their rates, from which
-        # regime() takes the rest, are those the last step ended with
-        self.key = self.regime(self._kin, self.key)
-        E0 = dict(self.E)
-        if h <= self.h_max:
+        d_f0, d_r0, sag_f, sag_r = self._kin_c
+        d_f, d_r = d_f0 + e_f, d_r0 + e_r
+        kn = self._kin = (d_f, v_f, d_r, v_r, sag_f + e_s, v_s, sag_r + e_x, v_x)  # = _kinematics(y)
+        # so only the tyres can change regime here: the strokes and their rates, from
+        # which regime() takes the rest, are those the last step ended with
+        kf, cf, kr, cr = self._tyre_c
+        tf = 1 if (d_f > 0.0 and kf * d_f + cf * v_f > 0.0) else 0     # as regime()
+        tr = 1 if (d_r > 0.0 and kr * d_r + cr * v_r > 0.0) else 0
+        key = self.key
+        if tf != key[0] or tr != key[1]:
+            key = self.key = (tf, tr) + key[2:]
+        E = self.E
+        E0 = dict(E)
+        if h <= self.h_max and not (key[3] or key[5]):
+            # the common case, one piece and no stop in contact: _advance written out
+            # up to the halving, which it takes over if the regime changes in the piece
+            piece = self._pieces.get((key, h)) or self._piece(key, h)
+            end = piece.end(y, F) + (zf + dzf * h, zr + dzr * h)
+            e_f, v_f, e_r, v_r, e_s, v_s, e_x, v_x, _, _ = end
+            kn1 = (d_f0 + e_f, v_f, d_r0 + e_r, v_r, sag_f + e_s, v_s, sag_r + e_x, v_x)  # _kinematics
+            if self.regime(kn1, key) == key:
+                self._account(h, key, kn, piece.mid(y, F), kn1)
+                self.y = end
+                self._kin = kn1
+            else:
+                self._advance(h, 0, end)
+        elif h <= self.h_max:      # one piece (the same n and piece as below)
             self._advance(h, 0, None)
         else:
             n = max(1, int(math.ceil(h / self.h_max - 1e-9)))
@@ -301,7 +329,9 @@ class Motorcycle:
         self.steps += 1
         self._E0, self._h = E0, h
         self._s = self._a_body = self._P = None     # outputs of the new state, on first use
-        self._outputs()
+        kn, key = self._kin, self.key               # _outputs()
+        self.F_tyre_front = kf * kn[0] + cf * kn[1] if key[0] else 0.0
+        self.F_tyre_rear = kr * kn[2] + cr * kn[3] if key[1] else 0.0
         return msgs
 
     def _road_jump(self, gf, gr):
