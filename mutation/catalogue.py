@@ -71,6 +71,10 @@ class Mutation:
 SLAVE_PACKAGE = {"SpEhsa": "sp_ehsa", "BatteryCircuit": "battery", "Motorcycle4Dof": "vehicle",
                  "RoadProfile": "road"}
 
+#: physics package -> the FMUs that ship it (what a mutation of it must rebuild)
+MODELS = {"sp_ehsa": ("SpEhsa",), "battery": ("BatteryCircuit",), "vehicle": ("Motorcycle4Dof",),
+          "road": ("RoadProfile",), "numerics": ("SpEhsa", "Motorcycle4Dof")}
+
 #: each list cheapest file first (a killed mutation stops at its first failure)
 _SPEHSA = ["test_spehsa_contract.py", "test_sp_ehsa_physics.py", "test_physics_kills.py",
            "test_energy_books.py", "test_reference_spehsa.py", "test_fmi.py", "test_harness.py",
@@ -254,8 +258,8 @@ CATALOGUE = (
       "return 1.0 / R_dump, -1.0 / R_slope",
       "regulating chopper conductance 1/R_dump instead of 1/R_slope: the damping steps at cut-off"),
     M("battery-charge-path-no-hysteresis", "fmu_src/battery/controller.py",
-      "return v_t <= V_rec",
-      "return v_t < V_max",
+      "return v_t <= V_rec and v_t_closed < V_max",
+      "return v_t < V_max and v_t_closed < V_max",
       "charge path recloses as soon as v_t dips below V_max (V_rec hysteresis lost)"),
     M("battery-lvd-thresholds-swapped", "fmu_src/battery/controller.py",
       "return v_t > V_lvd\n",
@@ -341,8 +345,8 @@ CATALOGUE = (
       "math.log2(norm / 5.4)",
       "scaling and squaring to Higham's theta_13 = 5.4 with a (6,6) Pade approximant"),
     M("numerics-expm-squaring-off-by-one", "fmu_src/numerics/linalg.py",
-      "    for _ in range(s):\n        e = matmul(e, e)",
-      "    for _ in range(s - 1):\n        e = matmul(e, e)",
+      "    for _ in range(s):\n        e = _lin(1.0, matmul(e, e), 2.0, e)",
+      "    for _ in range(s - 1):\n        e = _lin(1.0, matmul(e, e), 2.0, e)",
       "one squaring too few: exp(A/2) for every scaled matrix"),
 )
 del M
