@@ -13,8 +13,10 @@ fmus/native/) keeps, one suite for all of them:
 - two instances stepped in turn give what each gives alone;
 - reset gives a fresh instance: the same run again, bit for bit;
 - a value outside a declared min/max (an input at doStep, a parameter at
-  exitInitializationMode) gives a non-OK status and the host lives on through
-  freeInstance (run in a child process, so a crash cannot take the test run with it).
+  exitInitializationMode) gives a non-OK status (discard or error; fatal only where
+  pythonfmu can give nothing else, a Python FMU's parameters) and the host lives on
+  through freeInstance (run in a child process, so a crash cannot take the test run
+  with it).
 
 Physics assertions per FMU stay in the FMU's own test file.
 """
@@ -366,5 +368,11 @@ def test_a_value_outside_its_declared_range_is_refused_and_the_host_lives(fmu, c
     assert r.returncode == 0, f"the host died ({r.returncode}): {r.stderr[-2000:]}"
     out = json.loads(r.stdout.strip().splitlines()[-1])
     assert out["refused"], f"{name} = {value!r} was accepted"
-    assert out["status"] in (2, 3), f"status {out['status']}: not discard (2) or error (3)"
+    allowed = {2, 3}           # discard (a refused step) or error
+    if causality == "parameter" and fmu.parent == FMUS:
+        # pythonfmu 0.7.0 ignores what exit_initialization_mode returns: a Python FMU can
+        # refuse there only by raising, which its binary reports as fmi2Fatal (the
+        # instance is then freed without the double release, as checked here)
+        allowed.add(4)
+    assert out["status"] in allowed, f"status {out['status']}, expected one of {sorted(allowed)}"
     assert out["alive"]

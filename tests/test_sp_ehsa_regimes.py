@@ -60,3 +60,17 @@ def test_encode_and_decode_are_inverse_on_every_key():
     codes = [Absorber.encode(k) for k in keys]
     assert sorted(codes) == list(range(len(keys)))        # dense: 0 .. 107, one per key
     assert all(Absorber.decode(c) == k for c, k in zip(codes, keys))
+
+
+@pytest.mark.parametrize("output_mode", [0, 1, 2])
+def test_the_step_force_is_force_output(output_mode):
+    """step() writes out force_output(output_mode) (F_out); the two agree bit for bit on
+    a run through the end stops, with backlash."""
+    import math
+    a = Absorber({**parameter_set("motorcycle"), "output_mode": output_mode, "backlash": 3e-4})
+    h = 1e-3
+    for k in range(1500):
+        x0, x1 = (0.02 + 0.03 * math.sin(2 * math.pi * 2.0 * j * h) for j in (k, k + 1))
+        a.step(x0, (x1 - x0) / h, 5.0, 12.0, h)
+        assert a.F_out == a.force_output(output_mode), k
+    assert a.stop_hits > 0

@@ -30,26 +30,6 @@ MAX_DEPTH = 7          # regime changes located to h/128
 CACHE_LIMIT = 512      # step lengths (x R_load in mode 1) whose update matrices are kept
 
 
-class _Update:
-    """The exact update of one regime over one piece length (built by Absorber._update,
-    cached per regime code and step length, read by Absorber._advance).
-
-    P0, P1, P2: the rows of (d, u, i) at the piece's end, imp: the belt impulse row, each
-    a 6-vector to dot with z = (d, u, i, v, 1, V_off). The energy coefficients,
-    premultiplied as the booking uses them: hdM = (M - M0)/2, dfhh = (B/G - 1) h/2 (gear
-    losses), cf, t0 the friction's affine law, R the load resistance, RmRi = R - R_i,
-    cchh = c_c h/2 (belt damping), hh = h/2; cond the conduction state, contact whether
-    the belt is in contact."""
-
-    __slots__ = ("P0", "P1", "P2", "imp", "hdM", "dfhh", "cf", "t0", "R", "cond", "contact", "RmRi",
-                 "cchh", "hh")
-
-    def __init__(self, P0, P1, P2, imp, hdM, dfhh, cf, t0, R, cond, contact, RmRi, cchh, hh):
-        self.P0, self.P1, self.P2, self.imp = P0, P1, P2, imp
-        self.hdM, self.dfhh, self.cf, self.t0, self.R = hdM, dfhh, cf, t0, R
-        self.cond, self.contact, self.RmRi, self.cchh, self.hh = cond, contact, RmRi, cchh, hh
-
-
 class Absorber:
     """One SP-EHSA instance. ``p`` is a validated parameter mapping (see params.TABLE)."""
 
@@ -243,9 +223,8 @@ class Absorber:
         return A, Bw
 
     def _update(self, code, R_load, h):
-        """Exact update of one regime over h (an ``_Update``): next-state rows and impulse
-        row, each a 6-vector to dot with z = (d, u, i, v, 1, V_off), plus the energy
-        coefficients."""
+        """Exact update of one regime over h: next-state rows and impulse row, each a
+        6-vector to dot with z = (d, u, i, v, 1, V_off), plus the energy coefficients."""
         key = self.decode(code)
         A, Bw = self.system(key, R_load)
         n = 6
@@ -266,10 +245,11 @@ class Absorber:
         cf, t0 = friction_affine(key[1], self.p["T_cu"], self.p["f_vi"], self.eps)
         hh = 0.5 * h
         R = self._resistance(key, R_load)
-        # energy coefficients premultiplied as the booking would (same rounding)
-        return _Update(rows[0], rows[1], rows[2], imp, (self.M[key[2]] - self.M0) * 0.5,
-                       (self.B[key[2]] / self.G - 1.0) * hh, cf, t0, R, key[3], key[4] != 0,
-                       R - self.Ri, self.cc * hh, hh)
+        # energy coefficients premultiplied as the booking would (same rounding):
+        # dM/2, df h/2, R - R_i, c_c h/2, h/2
+        return (rows[0], rows[1], rows[2], imp, (self.M[key[2]] - self.M0) * 0.5,
+                (self.B[key[2]] / self.G - 1.0) * hh, cf, t0, R, key[3], key[4] != 0,
+                R - self.Ri, self.cc * hh, hh)
 
     def _table(self, h):
         """The cache of update matrices for step h (and the current R_load in mode 1)."""
@@ -332,13 +312,21 @@ class Absorber:
         self.E_mech += vc * (self._impulse + imp_stop)
         prev = self.F_mean if self.steps else None
         self.F_mean_prev = prev
-        self.F_mean = (self._impulse + imp_stop) / h
+        f_mean = self.F_mean = (self._impulse + imp_stop) / h
         self.steps += 1
         fb = (self.kc * self.d + self.cc * (vc - self.u)) if self.hb == 0.0 else self.belt_force(self.d, self.u, vc)
         self.F_belt = fb
         self.F_end = fb + f_stop_end
         self.F_stop = f_stop_end
-        self.F_out = self.force_output(self.output_mode)
+        # force_output(om), written out (a call costs here); tests/test_sp_ehsa_regimes.py
+        # checks F_out against it in every output mode
+        om = self.output_mode
+        if om == 1 or (om == 2 and prev is None):
+            self.F_out = f_mean
+        elif om == 2:
+            self.F_out = 2.0 * f_mean - prev
+        else:
+            self.F_out = self.F_end
         self.t += h
         self.x = x1
         self.P_mech = (self.E_mech - e_mech0) / h
@@ -378,8 +366,7 @@ class Absorber:
         upd = tab.get(code)
         if upd is None:
             upd = tab[code] = self._update(code, self._R_load, h)
-        P0, P1, P2, imp = upd.P0, upd.P1, upd.P2, upd.imp
-        cf, t0, cond, hh = upd.cf, upd.t0, upd.cond, upd.hh
+        P0, P1, P2, imp, hdM, dfhh, cf, t0, R, cond, contact, RmRi, cchh, hh = upd
         mode2 = self.mode == 2
         if mode2:  # only the bridge has a voltage input (V_off)
             z5 = self._Voff
@@ -404,23 +391,23 @@ class Absorber:
         if self.has_fric:
             self.E_fric += hh * (tf0 * w0 + tf1 * w1)
         Ki = self.Ki
-        self.E_gear += upd.hdM * (u1 * u1 - u * u) + upd.dfhh * ((Ki * i + tf0) * w0 + (Ki * i1 + tf1) * w1)
+        self.E_gear += hdM * (u1 * u1 - u * u) + dfhh * ((Ki * i + tf0) * w0 + (Ki * i1 + tf1) * w1)
         if self.dK != 0.0:
             self.E_machine += self.dK * hh * (w0 * i + w1 * i1)
         ii = hh * (i * i + i1 * i1)
         if mode2:
             ai = hh * (abs(i) + abs(i1))
-            self.E_copper += upd.R * ii
+            self.E_copper += R * ii
             self.E_diode += self.Vd * ai
             self.E_elec += self._v_bus * ai
             self.P_elec_inst = self._v_bus * abs(i1)
         else:
             self.E_copper += self.Ri * ii
-            self.E_elec += upd.RmRi * ii
-            self.P_elec_inst = upd.RmRi * i1 * i1
-        if upd.contact:
+            self.E_elec += RmRi * ii
+            self.P_elec_inst = RmRi * i1 * i1
+        if contact:
             s0, s1 = v - u, v - u1
-            self.E_belt += upd.cchh * (s0 * s0 + s1 * s1)
+            self.E_belt += cchh * (s0 * s0 + s1 * s1)
 
     # ------------------------------------------------------------------ outputs
     def stored_energy(self):
