@@ -134,9 +134,9 @@ class Absorber:
         return pol, band, fwd, cond, bz
 
     def _make_code(self):
-        """``regime`` as one small integer (cheap to compare and hash), for the hot path:
-        pol + 2 (band+1) + 6 fwd + 12 (cond+1) + 36 (bz+1). A closure over the constants
-        it reads (built once in ``_derive``): no attribute loads, no bound-method call."""
+        """``regime`` as one small integer (``encode`` of its tuple: cheap to compare and
+        hash), for the hot path. A closure over the constants it reads (built once in
+        ``_derive``): no attribute loads, no bound-method call."""
         G, eps, mode, hb, kc, cc = self.G, self.eps, self.mode, self.hb, self.kc, self.cc
         use_direction, KgG, Vd = self.use_direction, self.KgG, self.Vd
 
@@ -171,8 +171,17 @@ class Absorber:
         return code
 
     @staticmethod
+    def encode(key):
+        """The ``_code`` integer of a regime tuple (inverse of ``decode``):
+        (pol+1)/2 + 2 (band+1) + 6 fwd + 12 (cond+1) + 36 (bz+1). ``_code`` adds these
+        terms branch by branch; tests/test_sp_ehsa_regimes.py checks on a grid of states
+        through every regime that ``decode(_code(s)) == regime(s)``."""
+        pol, band, fwd, cond, bz = key
+        return (pol + 1) // 2 + 2 * (band + 1) + 6 * int(fwd) + 12 * (cond + 1) + 36 * (bz + 1)
+
+    @staticmethod
     def decode(code):
-        """The regime tuple of a ``_code`` integer."""
+        """The regime tuple of a ``_code`` integer (see ``encode``)."""
         pol = 1 if code % 2 else -1
         band = (code // 2) % 3 - 1
         fwd = bool((code // 6) % 2)
@@ -309,6 +318,8 @@ class Absorber:
         self.F_belt = fb
         self.F_end = fb + f_stop_end
         self.F_stop = f_stop_end
+        # force_output(om), written out (a call costs here); tests/test_sp_ehsa_regimes.py
+        # checks F_out against it in every output mode
         om = self.output_mode
         if om == 1 or (om == 2 and prev is None):
             self.F_out = f_mean

@@ -30,6 +30,13 @@ kinematics is the static values plus y. The rows are compiled once per regime an
 length into straight-line Python (compile_rows). step() writes out the common case (one
 piece, no regime change, no stop): _advance and its halving take over otherwise. ``s``,
 ``a_body`` and ``P`` are worked out on first read after a step (hosts read few outputs).
+
+The written-out common case copies _kinematics, the tyre half of regime() and _outputs()
+into step(): composed of those methods instead, the step costs 8 % more (callgrind,
+benchmarks/bench_vehicle.py: 79.2 k against 73.0 k Ir per step on a class B road with the
+oil damper). tests/test_vehicle_fast_path.py checks step() against that composition bit
+for bit over bumps with contact loss and stops, random roads and long steps: a change to
+one of the three rules must be made in step() too, and that test says where it was not.
 """
 
 import math
@@ -287,7 +294,7 @@ class Motorcycle:
         self.u = (dzf, dzr, F, 1.0)
         d_f0, d_r0, sag_f, sag_r = self._kin_c
         d_f, d_r = d_f0 + e_f, d_r0 + e_r
-        kn = self._kin = (d_f, v_f, d_r, v_r, sag_f + e_s, v_s, sag_r + e_x, v_x)  # _kinematics
+        kn = self._kin = (d_f, v_f, d_r, v_r, sag_f + e_s, v_s, sag_r + e_x, v_x)  # = _kinematics(y)
         # so only the tyres can change regime here: the strokes and their rates, from
         # which regime() takes the rest, are those the last step ended with
         kf, cf, kr, cr = self._tyre_c
