@@ -41,6 +41,8 @@ from fmpy import read_model_description
 from harness.build import FMUS
 from harness.fmi_host import Slave
 
+from conftest import require_tool
+
 FMU = FMUS / "SpEhsa.fmu"
 C_SOURCE = Path(__file__).parent / "c_host" / "fmi2_host.c"
 FMI_HEADERS = Path(fmpy.__file__).parent / "c-code"   # fmi2Functions.h and friends
@@ -152,9 +154,7 @@ def c_env(preload=True):
 @pytest.fixture(scope="module")
 def c_host(tmp_path_factory):
     """The compiled C host and a private extraction of the FMU (no FMPy involved)."""
-    gcc = shutil.which("gcc")
-    if gcc is None:
-        pytest.skip("gcc is not installed")
+    gcc = require_tool("gcc")
     d = tmp_path_factory.mktemp("c_host")
     exe = d / "fmi2_host"
     r = subprocess.run([gcc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror",

@@ -26,7 +26,7 @@ from fmu_src.battery.circuit import ENERGY_TERMS, Circuit, circuit_state_names
 from fmu_src.battery.params import DEFAULTS, TABLE, cross_check
 from fmu_src.fmi.table import check_all
 
-from conftest import ROOT
+from conftest import ROOT, require_tool
 
 SRC = ROOT / "native" / "battery"
 SOURCES = ("circuit.c", "cell.c", "controller.c", "ocv.c", "coupling.c")
@@ -143,7 +143,9 @@ def builds(tmp_path_factory):
 
 @pytest.fixture(params=list(COMPILERS))
 def lib(request, builds):
-    if not _available(request.param):
+    if request.param == "gcc":
+        require_tool("gcc")
+    elif not _available(request.param):
         pytest.skip(f"{request.param} is not installed")
     return builds(request.param)
 
@@ -152,8 +154,7 @@ def lib(request, builds):
 def libs(builds):
     """Every available compiler's library (the comparisons drive them all beside one
     Python run); gcc must be there."""
-    if not _available("gcc"):
-        pytest.skip("gcc is not installed")
+    require_tool("gcc")
     return {cid: builds(cid) for cid in COMPILERS if _available(cid)}
 
 

@@ -73,9 +73,21 @@ def test_c_tables_are_generated_from_the_slave_tables(model):
         f"variables.h/.c of {model} are stale: run `python -m harness build`")
 
 
-def _pending_model_glue_compiles_against_the_physics_api(model, tmp_path):
-    """A model whose physics is in progress: its model.c and tables compile (gcc
-    -Wall -Wextra -Werror) against the glue and the physics headers."""
+def test_both_models_are_built():
+    """The models the FMU tests parametrize over: both FMUs are built (a model dropped
+    from MODELS would silently shrink every parametrized test); nothing is both built
+    and pending."""
+    assert MODELS == ["BatteryCircuit", "SpEhsa"]
+    assert not set(native_build.MODELS) & (set(native_build.PENDING) | set(native_build.BENCH_MODELS))
+
+
+@pytest.mark.parametrize("model", TABLED)
+def test_model_glue_compiles_against_the_physics_api(model, tmp_path):
+    """Every native model's model.c and tables (those built, those whose physics is in
+    progress, the benchmark's) compile with gcc -Wall -Wextra -Wpedantic -Werror against
+    the glue and the physics headers: a pending model, for which no FMU is built, is
+    checked here at least."""
+    require_tool("gcc")
     dirs = native_build._SPECS[model][0]
     (tmp_path / "guid.h").write_text('#define MODEL_GUID "{x}"\n')
     for f in ("model.c", "variables.c"):
@@ -83,11 +95,6 @@ def _pending_model_glue_compiles_against_the_physics_api(model, tmp_path):
                         f"-I{tmp_path}", f"-I{ROOT / 'native' / 'include'}", f"-I{ROOT / 'native' / 'src'}",
                         *[f"-I{ROOT / 'native' / d}" for d in dirs], str(ROOT / "native" / dirs[0] / f),
                         "-o", str(tmp_path / f"{f}.o")], check=True)
-
-
-if native_build.PENDING:
-    test_pending_model_glue_compiles_against_the_physics_api = pytest.mark.parametrize(
-        "model", sorted(native_build.PENDING))(_pending_model_glue_compiles_against_the_physics_api)
 
 
 def _python_variables(path):
@@ -262,30 +269,29 @@ def _drive_pair(spehsa, battery, fmi, x_fn, n, h=1e-3):
     return {o: np.array([r[j] for r in rows]) for j, o in enumerate(names)}
 
 
-if "SpEhsa" in native_build.MODELS:
-    @pytest.mark.parametrize("case", list(_spehsa_cases()))
-    def test_spehsa_equals_the_python_fmu(case):
-        """Both FMI versions against the Python FMU, every output at every step: equal to
-        the last bit (the C mirrors the Python operation for operation; the project allows
-        1e-9 relative, none is needed)."""
-        params, x_fn, R_load, v_bus, n, check = _spehsa_cases()[case]
-        ref = _drive_spehsa(FMUS / "SpEhsa.fmu", 2, params, x_fn, R_load, v_bus, n)
-        assert check(ref), f"{case}: the Python FMU did not reach the regime the case is named for"
-        for fmi in (2, 3):
-            got = _drive_spehsa(None, fmi, params, x_fn, R_load, v_bus, n)
-            for name in ref:
-                assert max_rel_diff(got[name], ref[name]) == 0.0, (case, fmi, name)
+@pytest.mark.parametrize("case", list(_spehsa_cases()))
+def test_spehsa_equals_the_python_fmu(case):
+    """Both FMI versions against the Python FMU, every output at every step: equal to
+    the last bit (the C mirrors the Python operation for operation; the project allows
+    1e-9 relative, none is needed)."""
+    params, x_fn, R_load, v_bus, n, check = _spehsa_cases()[case]
+    ref = _drive_spehsa(FMUS / "SpEhsa.fmu", 2, params, x_fn, R_load, v_bus, n)
+    assert check(ref), f"{case}: the Python FMU did not reach the regime the case is named for"
+    for fmi in (2, 3):
+        got = _drive_spehsa(None, fmi, params, x_fn, R_load, v_bus, n)
+        for name in ref:
+            assert max_rel_diff(got[name], ref[name]) == 0.0, (case, fmi, name)
 
-    def test_spehsa_on_the_battery_equals_the_python_pair():
-        """load_mode 2 on BatteryCircuit through the cut-off, both native against both
-        Python FMUs: every output of both, to the last bit."""
-        ref = _drive_pair(FMUS / "SpEhsa.fmu", FMUS / "BatteryCircuit.fmu", 2, _stroke_sine(0.012, 5.0), 1000)
-        assert ref["BatteryCircuit.cutoffs"][-1] == 1 and ref["BatteryCircuit.i_dump"].max() > 10.0
-        for fmi in (2, 3):
-            got = _drive_pair(native_fmu("SpEhsa", fmi), native_fmu("BatteryCircuit", fmi), fmi,
-                              _stroke_sine(0.012, 5.0), 1000)
-            for name in ref:
-                assert max_rel_diff(got[name], ref[name]) == 0.0, (fmi, name)
+def test_spehsa_on_the_battery_equals_the_python_pair():
+    """load_mode 2 on BatteryCircuit through the cut-off, both native against both
+    Python FMUs: every output of both, to the last bit."""
+    ref = _drive_pair(FMUS / "SpEhsa.fmu", FMUS / "BatteryCircuit.fmu", 2, _stroke_sine(0.012, 5.0), 1000)
+    assert ref["BatteryCircuit.cutoffs"][-1] == 1 and ref["BatteryCircuit.i_dump"].max() > 10.0
+    for fmi in (2, 3):
+        got = _drive_pair(native_fmu("SpEhsa", fmi), native_fmu("BatteryCircuit", fmi), fmi,
+                          _stroke_sine(0.012, 5.0), 1000)
+        for name in ref:
+            assert max_rel_diff(got[name], ref[name]) == 0.0, (fmi, name)
 
 
 # ------------------------------------------------------------------ a small FMPy host
@@ -678,8 +684,7 @@ def _binary(model, fmi, platform, suffix):
 
 @pytest.mark.parametrize("model", MODELS)
 def test_linux_binary_needs_libc_libm_glibc_2_17(model, tmp_path):
-    if shutil.which("readelf") is None:
-        pytest.skip("readelf (binutils) is not installed")
+    require_tool("readelf")
     for fmi, plat in ((2, "linux64"), (3, "x86_64-linux")):
         so = tmp_path / f"{fmi}.so"
         so.write_bytes(_binary(model, fmi, plat, ".so"))

@@ -28,7 +28,7 @@ from fmu_src.sp_ehsa import drivetrain, endstop, friction, generator
 from fmu_src.sp_ehsa.absorber import ENERGY_TERMS, Absorber, absorber_state_names
 from fmu_src.sp_ehsa.params import BY_NAME, DEFAULTS, PROTOTYPE, TABLE
 
-from conftest import ROOT
+from conftest import ROOT, require_tool
 
 SRC = ROOT / "native" / "sp_ehsa"
 NUM = ROOT / "native" / "numerics"
@@ -186,7 +186,9 @@ def builds(tmp_path_factory):
 
 @pytest.fixture(params=list(COMPILERS))
 def lib(request, builds):
-    if not _available(request.param):
+    if request.param == "gcc":
+        require_tool("gcc")
+    elif not _available(request.param):
         pytest.skip(f"{request.param} is not installed")
     return builds(request.param)
 
@@ -195,8 +197,7 @@ def lib(request, builds):
 def libs(builds):
     """Every available compiler's library (the comparisons drive them all beside one
     Python run); gcc must be there."""
-    if not _available("gcc"):
-        pytest.skip("gcc is not installed")
+    require_tool("gcc")
     return {cid: builds(cid) for cid in COMPILERS if _available(cid)}
 
 
