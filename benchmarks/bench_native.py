@@ -12,8 +12,15 @@ the inputs, fmi2DoStep(k h, 1 ms), fmi2GetReal of the outputs
   here by harness.build) in the same host: pythonfmu FMUs need libpython preloaded,
   and every FMI call from a thread that is not a Python thread pays the interpreter's
   thread-state switch;
+- native and Python SpEhsa through FMPy in this process: the same step through
+  fmpy.fmi2.FMU2Slave's setReal / doStep / getReal (what a Python co-simulation does;
+  FMPy's ctypes conversions are part of every call, on both sides);
 - with --callgrind: instructions per step of the native FMUs (valgrind
   --tool=callgrind, the difference of a long and a short run, so the setup cancels).
+
+The goals, printed with their verdicts at the end: native SpEhsa at least 100x cheaper
+than the Python SpEhsa in the C host, and at most 1.5x the native Trivial (in time and,
+with --callgrind, in instructions).
 
 Inputs: i_in = 20 A + 10 A sin(2 pi t) for BatteryCircuit (charging, no cut-off);
 x = 20 mm + 10 mm sin(2 pi t), v = 0.0628 m/s sin(...) for SpEhsa (load_mode 0, the
@@ -21,10 +28,12 @@ default: R_comp / R_ext by direction) and Trivial. Figures are the
 median of the rounds (the machine is shared: medians, not minima, and both sides
 measured in the same run).
 
-Run: ``.venv/bin/python benchmarks/bench_native.py [--callgrind]``.
+Run: ``.venv/bin/python benchmarks/bench_native.py [--callgrind]`` (about 1 min with
+--callgrind). The exit status is 0 whatever the verdicts.
 """
 
 import argparse
+import math
 import os
 import re
 import shutil
@@ -80,6 +89,43 @@ def time_per_step(exe, fmu_dir, model, steps, rounds, python=False):
     return statistics.median(float(line.split()[0]) for line in r.stdout.split("\n") if line.strip())
 
 
+def fmpy_time_per_step(fmu_dir, model, steps, rounds):
+    """Median us per step over the rounds, the step through FMPy's FMU2Slave in this
+    process: setReal of the inputs (the C host's sines, computed before the timing),
+    doStep(k h, 1 ms), getReal of the outputs."""
+    import time
+
+    from fmpy.fmi2 import FMU2Slave
+    md = read_model_description(str(fmu_dir))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    u_vr = [vr[n] for n in INPUTS[model]]
+    y_vr = [vr[n] for n in OUTPUTS[model]]
+    h = 1e-3
+    u = [[m + a * math.sin(2.0 * math.pi * k * h) for m, a in INPUTS[model].values()] for k in range(steps)]
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(fmu_dir), modelIdentifier=model,
+                    instanceName="bench")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    times, k = [], 0
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        for j in range(steps):
+            fmu.setReal(u_vr, u[j])
+            fmu.doStep(k * h, h)
+            fmu.getReal(y_vr)
+            k += 1
+        times.append((time.perf_counter() - t0) / steps * 1e6)
+    fmu.terminate()
+    fmu.freeInstance()
+    return statistics.median(times)
+
+
+def verdict(ok):
+    return "met" if ok else "MISSED"
+
+
 def callgrind_ir(exe, fmu_dir, model, n1=1000, n2=6000):
     """Instructions per step: (Ir(n2 steps) - Ir(n1 steps)) / (n2 - n1)."""
     irs = []
@@ -130,6 +176,14 @@ def main(argv=None):
                 print(f"  Python / native, {model}: {res['Python', model] / res['native', model]:.0f}x")
         for model in ("BatteryCircuit", "SpEhsa"):
             print(f"  native {model} / native Trivial: {res['native', model] / res['native', 'Trivial']:.2f}x")
+        print(f"us per step (setReal + doStep 1 ms + getReal), FMPy FMU2Slave in this process, median of"
+              f" {args.rounds} rounds of {args.steps} steps")
+        fm = {kind: fmpy_time_per_step(dirs[kind, "SpEhsa"], "SpEhsa", args.steps, args.rounds)
+              for kind in ("native", "Python")}
+        for kind, us in fm.items():
+            print(f"  {kind:7s} {'SpEhsa':15s} {us:9.3f} us   (C host: {res.get((kind, 'SpEhsa'), math.nan):.3f} us)")
+        print(f"  Python / native, SpEhsa through FMPy: {fm['Python'] / fm['native']:.0f}x")
+        irs = {}
         if args.callgrind:
             if shutil.which("valgrind") is None:
                 print("--callgrind: valgrind not found")
@@ -140,6 +194,15 @@ def main(argv=None):
                 print(f"  native {m:15s} {ir:9.0f} Ir")
             for m in ("BatteryCircuit", "SpEhsa"):
                 print(f"  {m} / Trivial: {irs[m] / irs['Trivial']:.2f}x")
+        print("goals (SpEhsa, C host)")
+        if ("Python", "SpEhsa") in res:
+            r = res["Python", "SpEhsa"] / res["native", "SpEhsa"]
+            print(f"  native at least 100x cheaper than the Python FMU: {r:.0f}x: {verdict(r >= 100.0)}")
+        r = res["native", "SpEhsa"] / res["native", "Trivial"]
+        print(f"  native at most 1.5x the native Trivial, wall time: {r:.2f}x: {verdict(r <= 1.5)}")
+        if irs:
+            r = irs["SpEhsa"] / irs["Trivial"]
+            print(f"  native at most 1.5x the native Trivial, instructions: {r:.2f}x: {verdict(r <= 1.5)}")
     return 0
 
 
