@@ -49,7 +49,7 @@ TABLE = [
     Param("dump_latch", 1, "1",
           "dump chopper setpoint: 1 the battery terminal voltage sampled at the cut-off, 0 the fixed V_dump",
           "design: 1 makes the chopper continue the full battery's characteristic, so the"
-          " damping does not step at the cut-off (the aim of issue 3)", 0, 1, kind="integer",
+          " damping does not step at the cut-off (the aim of the energy-management design, docs/battery.md)", 0, 1, kind="integer",
           items=(("fixed", "the fixed setpoint V_dump"),
                  ("latched", "the battery terminal voltage sampled at the cut-off"))),
     Param("V_dump", 14.2, "V", "fixed dump setpoint (dump_latch 0): the chopper conducts above it",

@@ -91,7 +91,7 @@ TABLE = [
           " bound: 2e5 N.s/m (a rigid belt); the belt's damping pole stiffens the per-step energy books"
           " (audit 0.4 % at 1e5, 3..14 % at 1e6)", 0.0, 2.0e5),
     Param("backlash", 0.0, "m", "total free play of the drivetrain, as stroke displacement",
-          "paper IV names it but does not model it; 0 by default (issue 5 sets it)", 0.0, 0.01,
+          "paper IV names it but does not model it; 0 by default (the bench scenarios fig9/fig12 set it)", 0.0, 0.01,
           display_unit="mm"),
     Param("stroke", 0.040, "m", "usable stroke between the end stops",
           "paper III: 40 mm; bound: at least 1 mm", 1.0e-3, 1.0, display_unit="mm"),
@@ -132,7 +132,7 @@ DEFAULTS = defaults(TABLE)
 
 #: The prototype of Sections III-IV: a small DC generator on a resistive load. The
 #: paper gives no constants for it; these are a 30 mm 60 W class machine and are the
-#: starting point of the calibration against Fig. 13 (harness, issue 5).
+#: starting point of the calibration against Fig. 13 (harness/calibration.py).
 PROTOTYPE = {
     "K_gen": 0.0259, "K_i": 0.0259, "R_i": 0.611, "L_i": 1.19e-4, "J_gen": 3.35e-6,
     "J_mul": 1.0e-6, "load_mode": 1,

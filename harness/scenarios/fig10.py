@@ -27,7 +27,7 @@ from harness.tables import write_csv
 NAME = "fig10"
 TITLE = "Fig. 10: Coulomb friction by SQP on a quasi-static triangular record (10 mm, 0.03 Hz, 10 ohm)"
 
-TOL_PCT = 3.0         # recovery tolerance on the synthetic records (issue 5)
+TOL_PCT = 3.0         # recovery tolerance on the synthetic records (docs/bench.md)
 
 
 def add_arguments(parser):
