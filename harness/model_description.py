@@ -353,7 +353,8 @@ def fmi3(slave_cls, cosimulation, *, instantiation_token=PLACEHOLDER_GUID, log_c
     _default_experiment(root, slave_cls)
     mv = ET.SubElement(root, "ModelVariables")
     ET.SubElement(mv, "Float64", name="time", valueReference=str(time_value_reference),
-                  causality="independent", variability="continuous", description="simulation time")
+                  causality="independent", variability="continuous", unit="s",
+                  description="simulation time")
     for v in vs:
         common = {"name": v.name, "valueReference": v.value_reference, "description": v.description,
                   "causality": v.causality, "variability": v.variability, "initial": v.initial}

@@ -199,12 +199,8 @@ def test_every_variable_has_a_description_and_a_unit_or_is_dimensionless_by_type
     md = read_model_description(str(fmu))
     defined = {u.name for u in md.unitDefinitions}
     assert md.modelVariables, "no variables"
-    time_without_unit = False
     for v in md.modelVariables:
         assert v.description and v.description.strip(), f"{v.name} has no description"
-        if v.causality == "independent" and v.unit is None:
-            time_without_unit = True
-            continue
         if v.type in ("Real", "Float64"):
             assert v.unit in defined, f"{v.name}: unit {v.unit!r} is not in the UnitDefinitions"
         else:
@@ -217,9 +213,6 @@ def test_every_variable_has_a_description_and_a_unit_or_is_dimensionless_by_type
         with zipfile.ZipFile(fmu) as zf:
             root = ET.fromstring(zf.read("modelDescription.xml"))
         assert root.find("ModelStructure/InitialUnknowns") is not None
-    if time_without_unit:
-        pytest.xfail("FMI 3.0 descriptions give the independent variable `time` no unit "
-                     "(harness/model_description.py fmi3: unit=\"s\" is missing)")
 
 
 def _guid(path):
