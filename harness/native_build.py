@@ -260,6 +260,10 @@ def compile_command(model, fmi, target, srcs, output, compiler=None):
     cmd = cc + list(CFLAGS) + ["-g0", "-shared", "-o", str(output)]
     if "windows" not in target:
         cmd.append("-fPIC")
+    else:
+        # lld-link stamps the PE header and its debug directory with the time and a random
+        # PDB id; /Brepro puts a hash of the image there instead, so a rebuild is byte-identical
+        cmd.append("-Wl,/Brepro")
     if "linux" in target:
         cmd += ["-s", "-Wl,--build-id=none"]
     if "macos" in target:
