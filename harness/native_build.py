@@ -261,9 +261,10 @@ def compile_command(model, fmi, target, srcs, output, compiler=None):
     if "windows" not in target:
         cmd.append("-fPIC")
     else:
-        # lld-link stamps the PE header and its debug directory with the time and a random
-        # PDB id; /Brepro puts a hash of the image there instead, so a rebuild is byte-identical
-        cmd.append("-Wl,/Brepro")
+        # lld-link stamps the PE header and its debug directory with the time and the id of
+        # a PDB that holds the build directory: -s writes no PDB, /Brepro puts a hash of the
+        # image where the time was, so a rebuild elsewhere is byte-identical
+        cmd += ["-s", "-Wl,/Brepro"]
     if "linux" in target:
         cmd += ["-s", "-Wl,--build-id=none"]
     if "macos" in target:
