@@ -996,11 +996,14 @@ def test_committed_native_fmus_are_what_the_sources_build(model):
     """Every file but the binaries of the four cross targets is rebuilt and compared
     byte for byte: the description, sources/ (so the GUID, which hashes them), and the
     x86_64 Linux binary, compiled again by zig (the build is reproducible: a fixed
-    staging path, no debug information, fixed zip timestamps). The cross binaries are
-    the same compiler on the same sources; rebuilding them all costs minutes here
+    staging path, no debug information, fixed zip timestamps), and for FMI 2.0 the
+    Windows DLL too (its linker stamps a time and a PDB id unless told not to: the one
+    cross target where that could break). The other cross binaries are the same
+    compiler on the same sources; rebuilding them all costs minutes here
     (`python -m harness build` does)."""
     for fmi in (2, 3):
-        fresh = native_build.fmu_entries(model, fmi, targets=["x86_64-linux-gnu.2.17"])
+        targets = ["x86_64-linux-gnu.2.17"] + (["x86_64-windows-gnu"] if fmi == 2 else [])
+        fresh = native_build.fmu_entries(model, fmi, targets=targets)
         zf = zipfile.ZipFile(native_fmu(model, fmi))
         committed = {n: zf.read(n) for n in zf.namelist()}
         for name, data in fresh.items():
