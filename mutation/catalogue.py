@@ -88,7 +88,7 @@ TESTS = {
                 "test_reference_battery.py", "test_native_battery.py", "test_fig19.py"],
     "vehicle": _VEHICLE,
     "road": ["test_road.py", "test_physics_kills.py", "test_system.py", "test_coupling.py"],
-    "numerics": list(dict.fromkeys(_VEHICLE[:1] + _SPEHSA + _VEHICLE)),   # test_motorcycle is cheap
+    "numerics": list(dict.fromkeys(["test_physics_kills.py", "test_motorcycle.py"] + _SPEHSA + _VEHICLE)),
 }
 
 #: tests of fmus/ and systems/ being built from the committed sources (not physics;

@@ -4,7 +4,13 @@ balance or an independent reference that one of the catalogue's bugs violates.
 
 The friction law: a viscous term forgotten inside the regularisation band was caught
 only by a convergence-order test against the reference (the law's jump at omega_eps
-costs the order); its continuity and its oddness are checked here directly."""
+costs the order); its continuity and its oddness are checked here directly.
+
+The matrix exponential: a wrong scaling threshold (Higham's theta_13 = 5.4 used with the
+(6,6) Pade approximant) or one squaring too few were seen only through the FMUs'
+outputs; expm is checked here against a damped oscillator's update written out by hand."""
+
+import math
 
 import pytest
 
@@ -40,3 +46,26 @@ def test_friction_is_continuous_at_the_band_edges():
         outside = _tau(sign * OMEGA_EPS * (1.0 + 1e-12))
         assert inside == pytest.approx(sign * edge, rel=1e-9)
         assert outside == pytest.approx(sign * edge, rel=1e-9)
+
+
+# ------------------------------------------------------------------ matrix exponential
+@pytest.mark.parametrize("wt", [0.05, 0.7, 3.0, 12.0, 40.0])
+def test_expm_of_an_oscillator_is_the_rotation_and_decay_by_hand(wt):
+    """The exact update of every regime is expm of its generator: for a damped oscillator
+    x'' + 2 zeta w x' + w^2 x = 0 over t the answer is written out by hand
+    (e^(-zeta w t) times cos/sin of w_d t), to 1e-12 at norms from 0.05 to 40, where the
+    scaling and squaring matter."""
+    from fmu_src.numerics.linalg import expm
+    zeta, w = 0.3, 1.0
+    t = wt / w
+    wd = w * math.sqrt(1.0 - zeta * zeta)
+    a = [[0.0, t], [-w * w * t, -2.0 * zeta * w * t]]
+    e = expm(a)
+    decay = math.exp(-zeta * w * t)
+    c, s = math.cos(wd * t), math.sin(wd * t)
+    exact = [[decay * (c + zeta * w / wd * s), decay * s / wd],
+             [-decay * w * w / wd * s, decay * (c - zeta * w / wd * s)]]
+    scale = max(abs(v) for row in exact for v in row)
+    for r in range(2):
+        for k in range(2):
+            assert abs(e[r][k] - exact[r][k]) <= 1e-12 * max(scale, 1.0), (r, k, e, exact)
