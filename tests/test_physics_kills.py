@@ -6,9 +6,11 @@ The friction law: a viscous term forgotten inside the regularisation band was ca
 only by a convergence-order test against the reference (the law's jump at omega_eps
 costs the order); its continuity and its oddness are checked here directly.
 
-The matrix exponential: a wrong scaling threshold (Higham's theta_13 = 5.4 used with the
-(6,6) Pade approximant) or one squaring too few were seen only through the FMUs'
-outputs; expm is checked here against a damped oscillator's update written out by hand."""
+The matrix exponential: scaling to Higham's theta_13 = 5.4 with the (6,6) Pade
+approximant survived all 296 tests of the sp_ehsa and vehicle selections (its error
+stays below their tolerances at the norms the FMUs meet); one squaring too few was seen
+only through the vehicle's eigenvalues. expm is checked here against a damped
+oscillator's update written out by hand, at norms where the scaling matters."""
 
 import math
 
