@@ -132,6 +132,7 @@ def test_bad_state_blobs_are_refused_and_the_host_survives():
             s3 = json.loads(blob); s3["physics"]["u"] = float("nan"); bad.append(json.dumps(s3).encode())
             s4 = json.loads(blob); s4["physics"]["x"] = 5.0; bad.append(json.dumps(s4).encode())
             s5 = json.loads(blob); s5["model"] = "BatteryCircuit"; bad.append(json.dumps(s5).encode())
+            s7 = json.loads(blob); del s7["guid"]; bad.append(json.dumps(s7).encode())
             s6 = json.loads(blob)        # every physics number -1: books no run can reach
             s6["physics"] = {k: (-1.0 if isinstance(v, float) else
                                  {e: -1.0 for e in v} if isinstance(v, dict) else v)
@@ -163,7 +164,44 @@ def test_bad_state_blobs_are_refused_and_the_host_survives():
     for needle in ("is not a valid FMU state", "stroke = -1.0 m is out of range", "stroke = nan",
                    "state u = nan is not finite", "belongs to model 'BatteryCircuit', not SpEhsa",
                    "belongs to model 'SpEhsa', not BatteryCircuit", "x_end = 5.0 m left its envelope",
-                   "state E_elec = -1.0 J is negative"):
+                   "state E_elec = -1.0 J is negative", "the FMU state carries no guid"):
+        assert needle in out, needle
+
+
+def test_a_refused_set_changes_nothing_and_a_nan_start_time_is_refused():
+    """setReal of (x, stroke) after initialisation: stroke is a fixed parameter, so the
+    call is refused (fmi2Fatal, message naming stroke) and x keeps its value: every
+    value is checked before any is stored (the FMU then steps as an untouched twin).
+    setupExperiment with a NaN or infinite start time is refused naming the value.
+    Both instances free cleanly."""
+    rc, out, err = run_child("""
+        d, md, vr, types = open_fmu("SpEhsa")
+        def started(k):
+            f = new(d, md, k)
+            f.setupExperiment(startTime=0.0)
+            f.enterInitializationMode()
+            f.exitInitializationMode()
+            f.setReal([vr["x"], vr["v"]], [0.02, 0.05]); f.doStep(0.0, 1e-3)
+            return f
+        a, twin = started(0), started(1)
+        assert status_of(a.setReal, [vr["x"], vr["stroke"]], [0.031, 0.05]) == 4
+        outs = [vr[n] for n in ("F", "E_mech", "E_elec", "omega_gen")]
+        for f in (a, twin):
+            f.setReal([vr["v"]], [0.05]); f.doStep(1e-3, 1e-3)
+        assert a.getReal(outs) == twin.getReal(outs), (a.getReal(outs), twin.getReal(outs))
+        for k, t0 in enumerate((float("nan"), float("inf"))):
+            g = new(d, md, 10 + k)
+            assert status_of(lambda: g.setupExperiment(startTime=t0)) == 4
+            g.freeInstance()
+        for f in (a, twin):
+            f.terminate(); f.freeInstance()
+        gc.collect()
+        print("survived")
+    """)
+    assert_clean(rc, out, err)
+    assert "survived" in out
+    for needle in ("parameter stroke cannot be set after initialisation",
+                   "start time = nan s refused", "start time = inf s refused"):
         assert needle in out, needle
 
 

@@ -170,7 +170,10 @@ class PhysicsSlave(Fmi2Slave):
         return {p.name: getattr(self, p.name) for p in self.TABLE}
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self.start_time = float(start_time)
+        start = float(start_time)
+        if not math.isfinite(start):
+            self._fail(f"setupExperiment: start time = {start_time!r} s refused: must be finite")
+        self.start_time = start
 
     def _fail(self, text):
         """Log ``text`` at fmi2Error and refuse the call (fmi2Fatal, host kept alive)."""
@@ -360,12 +363,21 @@ class PhysicsSlave(Fmi2Slave):
         self._fail("this FMU has no String variables")
 
     def set_real(self, vrs, values):
-        for var, value in zip(self._lookup(vrs, Real), values):
-            self._set(var, value)
+        self._set_all(self._lookup(vrs, Real), values)
 
     def set_integer(self, vrs, values):
-        for var, value in zip(self._lookup(vrs, Integer), values):
-            self._set(var, value)
+        self._set_all(self._lookup(vrs, Integer), values)
+
+    def _set_all(self, variables, values):
+        """All or nothing: every variable is checked before any value is stored, so a
+        refused call leaves every variable as it was."""
+        pairs = list(zip(variables, values))
+        for var, value in pairs:
+            self._check_settable(var, value)
+        for var, value in pairs:
+            # inputs and parameters are stored as sent: their ranges are checked where a
+            # status can be returned (doStep) or at exitInitializationMode
+            setattr(self, var.name, value)
 
     def set_boolean(self, vrs, values):
         self._fail("this FMU has no Boolean variables")
@@ -373,16 +385,14 @@ class PhysicsSlave(Fmi2Slave):
     def set_string(self, vrs, values):
         self._fail("this FMU has no String variables")
 
-    def _set(self, var, value):
+    def _check_settable(self, var, value):
+        """Refuse (fmi2Fatal, host kept alive) a set of ``var`` the FMU cannot take."""
         if var.causality == Fmi2Causality.parameter:
             if self.physics is not None:
                 self._fail(f"parameter {var.name} cannot be set after initialisation (value {value!r}"
                            " refused): set it before exitInitializationMode, or reset")
         elif var.causality != Fmi2Causality.input:
             self._fail(f"{var.name} is an {var.causality.name} and cannot be set")
-        # inputs and parameters are stored as sent: their ranges are checked where a
-        # status can be returned (doStep) or at exitInitializationMode
-        setattr(self, var.name, value)
 
     # ------------------------------------------------------------------ state
     def _get_fmu_state(self):

@@ -61,7 +61,9 @@ def check_header(state, model, guid):
                 f" {model} reads {FORMAT!r} version {VERSION}")
     if state.get("model") != model:
         return f"the FMU state belongs to model {state.get('model')!r}, not {model}"
-    if guid is not None and state.get("guid") not in (None, guid):
+    if guid is not None and "guid" not in state:
+        return f"the FMU state carries no guid: it was not saved by this build of {model}"
+    if guid is not None and state.get("guid") != guid:
         return (f"the FMU state was saved by a different build of {model} (guid {state.get('guid')!r},"
                 f" this FMU {guid!r})")
     return None
