@@ -12,12 +12,8 @@ also asserts that it reached the regime it is named for.
 """
 
 import ctypes
-import importlib.util
 import math
-import platform
-import shutil
 import subprocess
-import sys
 
 import pytest
 
@@ -26,7 +22,8 @@ from fmu_src.battery.circuit import ENERGY_TERMS, Circuit, circuit_state_names
 from fmu_src.battery.params import DEFAULTS, TABLE, cross_check
 from fmu_src.fmi.table import check_all
 
-from conftest import ROOT, require_tool
+from conftest import ROOT
+from native_compilers import compiler_fixtures
 
 SRC = ROOT / "native" / "battery"
 SOURCES = ("circuit.c", "cell.c", "controller.c", "ocv.c", "coupling.c")
@@ -77,24 +74,6 @@ def _probe_source():
     return "\n".join(lines) + "\n"
 
 
-def _compilers():
-    """id -> compiler command: gcc, and zig for the target the native FMU ships on
-    x86_64 Linux (glibc 2.17, baseline x86_64)."""
-    out = {"gcc": ["gcc"]}
-    if platform.system() == "Linux" and platform.machine() == "x86_64":
-        out["zig"] = [sys.executable, "-m", "ziglang", "cc", "-target", "x86_64-linux-gnu.2.17"]
-    return out
-
-
-COMPILERS = _compilers()
-
-
-def _available(cid):
-    if cid == "gcc":
-        return shutil.which("gcc") is not None
-    return importlib.util.find_spec("ziglang") is not None
-
-
 class Params(ctypes.Structure):
     """BatteryParams, built from params.TABLE (the C struct must have this layout)."""
     _fields_ = [(p.name, ctypes.c_int if p.kind == "integer" else ctypes.c_double) for p in TABLE]
@@ -129,33 +108,7 @@ def build(cc, d):
     return L
 
 
-@pytest.fixture(scope="module")
-def builds(tmp_path_factory):
-    """The libraries, built once per module on first use: id -> CDLL."""
-    cache = {}
-
-    def get(cid):
-        if cid not in cache:
-            cache[cid] = build(COMPILERS[cid], tmp_path_factory.mktemp(f"native_battery_{cid}"))
-        return cache[cid]
-    return get
-
-
-@pytest.fixture(params=list(COMPILERS))
-def lib(request, builds):
-    if request.param == "gcc":
-        require_tool("gcc")
-    elif not _available(request.param):
-        pytest.skip(f"{request.param} is not installed")
-    return builds(request.param)
-
-
-@pytest.fixture
-def libs(builds):
-    """Every available compiler's library (the comparisons drive them all beside one
-    Python run); gcc must be there."""
-    require_tool("gcc")
-    return {cid: builds(cid) for cid in COMPILERS if _available(cid)}
+builds, lib, libs = compiler_fixtures(build, "native_battery")
 
 
 class Native:

@@ -13,13 +13,9 @@ regimes it is named for (the regime codes its stepping visited, stop hits, ...).
 """
 
 import ctypes
-import importlib.util
 import math
-import platform
 import random
-import shutil
 import subprocess
-import sys
 
 import pytest
 
@@ -28,7 +24,8 @@ from fmu_src.sp_ehsa import drivetrain, endstop, friction, generator
 from fmu_src.sp_ehsa.absorber import ENERGY_TERMS, Absorber, absorber_state_names
 from fmu_src.sp_ehsa.params import BY_NAME, DEFAULTS, PROTOTYPE, TABLE
 
-from conftest import ROOT, require_tool
+from conftest import ROOT
+from native_compilers import compiler_fixtures
 
 SRC = ROOT / "native" / "sp_ehsa"
 NUM = ROOT / "native" / "numerics"
@@ -109,24 +106,6 @@ def _probe_source():
     return "\n".join(lines) + "\n"
 
 
-def _compilers():
-    """id -> compiler command: gcc, and zig for the target the native FMU ships on
-    x86_64 Linux (glibc 2.17, baseline x86_64)."""
-    out = {"gcc": ["gcc"]}
-    if platform.system() == "Linux" and platform.machine() == "x86_64":
-        out["zig"] = [sys.executable, "-m", "ziglang", "cc", "-target", "x86_64-linux-gnu.2.17"]
-    return out
-
-
-COMPILERS = _compilers()
-
-
-def _available(cid):
-    if cid == "gcc":
-        return shutil.which("gcc") is not None
-    return importlib.util.find_spec("ziglang") is not None
-
-
 class Params(ctypes.Structure):
     """SpEhsaParams, built from params.TABLE (the C struct must have this layout)."""
     _fields_ = [(p.name, ctypes.c_int if p.kind == "integer" else ctypes.c_double) for p in TABLE]
@@ -172,33 +151,7 @@ def build(cc, d):
     return L
 
 
-@pytest.fixture(scope="module")
-def builds(tmp_path_factory):
-    """The libraries, built once per module on first use: id -> CDLL."""
-    cache = {}
-
-    def get(cid):
-        if cid not in cache:
-            cache[cid] = build(COMPILERS[cid], tmp_path_factory.mktemp(f"native_spehsa_{cid}"))
-        return cache[cid]
-    return get
-
-
-@pytest.fixture(params=list(COMPILERS))
-def lib(request, builds):
-    if request.param == "gcc":
-        require_tool("gcc")
-    elif not _available(request.param):
-        pytest.skip(f"{request.param} is not installed")
-    return builds(request.param)
-
-
-@pytest.fixture
-def libs(builds):
-    """Every available compiler's library (the comparisons drive them all beside one
-    Python run); gcc must be there."""
-    require_tool("gcc")
-    return {cid: builds(cid) for cid in COMPILERS if _available(cid)}
+builds, lib, libs = compiler_fixtures(build, "native_spehsa")
 
 
 class Native:
