@@ -40,7 +40,7 @@ H = 1e-3
 CHILD = r"""
 import gc, sys
 sys.path.insert(0, {root!r})
-from fmu_src.fmi.table import defaults
+from fmu_src.params_table import defaults
 from fmu_src.road.params import TABLE as ROAD
 from fmu_src.road.profile import Road
 from fmu_src.vehicle.params import TABLE as VEHICLE

@@ -31,6 +31,11 @@ ROOT = Path(__file__).resolve().parent.parent
 SRC = ROOT / "fmu_src"
 FMUS = ROOT / "fmus"
 
+#: the modules at the top of fmu_src every FMU ships (the package marker and the
+#: parameter-table type its physics declares its table with), and the FMI glue
+SHARED_MODULES = ("__init__.py", "params_table.py")
+SHARED_PACKAGES = ("fmi",)
+
 #: model name -> physics packages (under fmu_src) it ships besides ``fmi``
 MODELS = {
     "SpEhsa": ("sp_ehsa", "numerics"),
@@ -42,12 +47,12 @@ MODELS = {
 def _spec(model, script=None, packages=None):
     script = Path(script) if script else SRC / f"{model}.py"
     packages = tuple(packages) if packages is not None else MODELS[model]
-    return script, ("fmi",) + packages
+    return script, SHARED_PACKAGES + packages
 
 
 def _source_files(model, script=None, packages=None):
     script, pkgs = _spec(model, script, packages)
-    files = [script, SRC / "__init__.py"]
+    files = [script] + [SRC / m for m in SHARED_MODULES]
     for pkg in pkgs:
         files += sorted(p for p in (SRC / pkg).rglob("*.py") if "__pycache__" not in p.parts)
     return files
@@ -75,7 +80,8 @@ def _stage(model, where, script=None, packages=None):
     src_script, pkgs = _spec(model, script, packages)
     dest = where / pkg
     dest.mkdir()
-    shutil.copy2(SRC / "__init__.py", dest / "__init__.py")
+    for module in SHARED_MODULES:
+        shutil.copy2(SRC / module, dest / module)
     for sub in pkgs:
         shutil.copytree(SRC / sub, dest / sub, ignore=shutil.ignore_patterns("__pycache__"))
     text = src_script.read_text()

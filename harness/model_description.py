@@ -3,7 +3,7 @@
 One source of truth. A slave class (``fmu_src/<Model>.py``) declares everything a model
 description says:
 
-- ``TABLE``: the parameters (``fmu_src.fmi.table.Param``: name, default, unit, range,
+- ``TABLE``: the parameters (``fmu_src.params_table.Param``: name, default, unit, range,
   description, display unit, enumeration items);
 - ``VARIABLES``: inputs, outputs, calculated parameters (``fmu_src.fmi.slave.Var``, the
   same fields);
@@ -51,7 +51,7 @@ import uuid
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
-from fmu_src.fmi.table import declaration_order
+from fmu_src.fmi.references import declaration_order
 from fmu_src.fmi.units import DISPLAY_UNITS, UNITS
 
 #: the GUID / instantiationToken written until ``stamp_guid`` replaces it

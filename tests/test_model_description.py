@@ -436,6 +436,6 @@ def _fake(table=(), variables=(), **attrs):
 ])
 def test_generator_refuses_what_a_description_cannot_say(make, match):
     from fmu_src.fmi.slave import Var
-    from fmu_src.fmi.table import Param
+    from fmu_src.params_table import Param
     with pytest.raises(ValueError, match=match):
         md.fmi2(make(Param, Var), {"modelIdentifier": "Fake"})

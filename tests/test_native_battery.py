@@ -20,7 +20,7 @@ import pytest
 from fmu_src.battery import controller
 from fmu_src.battery.circuit import ENERGY_TERMS, Circuit, circuit_state_names
 from fmu_src.battery.params import DEFAULTS, TABLE, cross_check
-from fmu_src.fmi.table import check_all
+from fmu_src.params_table import check_all
 
 from conftest import ROOT
 from native_compilers import compiler_fixtures

@@ -279,7 +279,7 @@ def test_value_references_never_move(name):
 def test_a_later_release_goes_after_every_released_variable():
     """The declaration order is append-only: a parameter of release 1 added to the
     table's front still gets a value reference after all release-0 variables."""
-    from fmu_src.fmi.table import Param
+    from fmu_src.params_table import Param
     from fmu_src.SpEhsa import SpEhsa
 
     class Later(SpEhsa):

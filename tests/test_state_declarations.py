@@ -20,7 +20,7 @@ import pytest
 
 from fmu_src.battery.circuit import Circuit, circuit_state_names
 from fmu_src.battery.params import DEFAULTS as BATTERY
-from fmu_src.fmi.table import defaults
+from fmu_src.params_table import defaults
 from fmu_src.road.params import TABLE as ROAD_TABLE
 from fmu_src.road.profile import Road, state_names
 from fmu_src.sp_ehsa.absorber import ENERGY_TERMS, Absorber, absorber_state_names

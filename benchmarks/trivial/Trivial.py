@@ -10,7 +10,7 @@ overhead alone. ``physics_step`` does nothing and returns no warnings.
 import math
 
 from fmu_src.fmi.slave import PhysicsSlave, Var
-from fmu_src.fmi.table import Param
+from fmu_src.params_table import Param
 
 TABLE = (
     Param("load_mode", 0, "1", "0: R_comp/R_ext by direction, 1: R_load input, 2: bridge onto v_bus",

@@ -9,7 +9,7 @@ replacement of a 12 V motorcycle battery. Pack-level values (R_0, R_1, C_1, the
 voltage limits) are four times the cell's where the cell has one.
 """
 
-from ..fmi.table import Param, defaults
+from ..params_table import Param, defaults
 
 TABLE = [
     # --- DC link (Fig. 18: "a capacitor is then inserted to stabilize the input voltage") ---

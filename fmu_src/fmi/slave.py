@@ -4,7 +4,7 @@ with a message, and save the full internal state.
 
 A slave subclasses ``PhysicsSlave`` and provides:
 
-- ``TABLE``: the parameter table (``fmi.table.Param``), declared as parameters;
+- ``TABLE``: the parameter table (``params_table.Param``), declared as parameters;
 - ``VARIABLES``: inputs, outputs and calculated parameters (``Var``);
 - ``make_physics(params)``: build the physics object from validated parameters;
 - ``physics_step(t, h)``: advance it; return a list of warning texts;
@@ -35,8 +35,8 @@ from pythonfmu.variables import Integer, Real
 
 from . import state as fmu_state
 from .envelope import violation
+from .references import declaration_order
 from .refusal import Refused, refuse
-from .table import declaration_order
 
 _CAUSALITY = {
     "input": Fmi2Causality.input,
@@ -61,7 +61,7 @@ class Var:
     calculated parameters); inputs are plain attributes of the slave. ``lo``/``hi``
     (inclusive; infinite: none) go into the model description as min/max, so a host
     can see the range the slave accepts (the slave checks it itself). ``display_unit``
-    and ``items`` are model-description metadata, as for ``fmi.table.Param``.
+    and ``items`` are model-description metadata, as for ``params_table.Param``.
     ``release``: 0 for the variables of the first release; a variable added later gets
     the next release number and its value reference after all earlier ones.
     """
@@ -124,7 +124,7 @@ class PhysicsSlave(Fmi2Slave):
 
     @classmethod
     def declarations(cls):
-        """Parameters and variables in value-reference order (``table.declaration_order``)."""
+        """Parameters and variables in value-reference order (``declaration_order``)."""
         return declaration_order(cls.TABLE, cls.VARIABLES)
 
     def __init__(self, **kwargs):

@@ -6,7 +6,7 @@ section; for ISO 8608 the paper names the standard, the values are the standard'
 or "assumed" (with the reason and a plausible range).
 """
 
-from ..fmi.table import Param, defaults
+from ..params_table import Param, defaults
 
 INF = float("inf")
 INT_MAX = 2 ** 31 - 1

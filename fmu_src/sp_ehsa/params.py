@@ -6,7 +6,7 @@ overrides. Stroke-side quantities (x, v, F, belt, backlash) are in stroke metres
 drivetrain maps them to the generator shaft with G = k_ec*k_mul/r_pp.
 """
 
-from ..fmi.table import Param, defaults
+from ..params_table import Param, defaults
 
 INF = float("inf")
 

@@ -20,7 +20,7 @@ extension (docs/motorcycle.md). Sign conventions: z up, pitch positive nose down
 
 import math
 
-from ..fmi.table import Param, defaults
+from ..params_table import Param, defaults
 
 INF = float("inf")
 DEG = math.pi / 180.0

@@ -1,6 +1,11 @@
 """The parameter-table record shared by every FMU: one source of truth for the
 FMU variables (start, unit, min/max, description), the README tables and the
-range checks at initialisation."""
+range checks at initialisation.
+
+A table is physics' own data (each ``params.py`` holds one), so this module sits
+beside the physics packages, imports only ``math``, and ships in every FMU; the FMI
+glue (``fmi/``) reads tables and is never imported by physics.
+"""
 
 import math
 
@@ -23,7 +28,7 @@ class Param:
         ``fmi.units.DISPLAY_UNITS`` defined on ``unit``); the value stays in ``unit``.
     release: 0 for the parameters of the first release; a parameter added later gets
         the next release number, and with it a value reference after every earlier
-        variable (``fmi.slave.PhysicsSlave.declarations``), so none of those moves.
+        variable (``fmi.references.declaration_order``), so none of those moves.
     """
 
     __slots__ = ("name", "value", "unit", "description", "source",
@@ -69,15 +74,6 @@ class Param:
         left = "(" if (self.lo_open or self.lo == -math.inf) else "["
         right = ")" if (self.hi_open or self.hi == math.inf) else "]"
         return f"{left}{lo}, {hi}{right}"
-
-
-def declaration_order(table, variables):
-    """Parameters and variables in value-reference order: by release, and within a
-    release the table first, then the variables, each in declaration order. New
-    entries carry a later release, so existing value references never move."""
-    entries = [(getattr(p, "release", 0), 0, k, p) for k, p in enumerate(table)]
-    entries += [(getattr(v, "release", 0), 1, k, v) for k, v in enumerate(variables)]
-    return [e[3] for e in sorted(entries, key=lambda e: e[:3])]
 
 
 def check_all(table, values):
