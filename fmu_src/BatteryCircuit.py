@@ -15,6 +15,7 @@ from fmu_src.battery.circuit import Circuit, circuit_state_names
 from fmu_src.battery.params import TABLE, cross_check
 from fmu_src.fmi import state as fmu_state
 from fmu_src.fmi.envelope import Bound
+from fmu_src.fmi.getters import of_parameters, of_physics, physics_attr, physics_entry
 from fmu_src.fmi.slave import PhysicsSlave, Var
 
 #: largest i_in [A] accepted: the bridge behind a 12 V generator delivers tens of
@@ -22,63 +23,54 @@ from fmu_src.fmi.slave import PhysicsSlave, Var
 I_IN_MAX = 1.0e3
 
 
-def _ph(attr):
-    return lambda s: getattr(s.physics, attr) if s.physics is not None else 0.0
-
-
-def _energy(term):
-    return lambda s: s.physics.E[term] if s.physics is not None else 0.0
-
-
-def _power(term):
-    return lambda s: s.physics.P[term] if s.physics is not None else 0.0
-
-
-def _params(s):
-    return s.physics.p if s.physics is not None else s.parameters()
-
-
 VARIABLES = (
     Var("i_in", "input", "A", "current delivered by the bridge rectifier into the DC link (SpEhsa.i_dc), >= 0",
         0.0, lo=0.0, hi=I_IN_MAX, reason="a bridge cannot draw current from the DC link; a kiloampere is a"
                                          " diverging coupling"),
-    Var("v_bus", "output", "V", "DC-link (capacitor) voltage, end of step (SpEhsa.v_bus)", getter=_ph("v")),
-    Var("v_batt", "output", "V", "battery terminal voltage, end of step", getter=_ph("v_t")),
-    Var("u_oc", "output", "V", "battery open-circuit voltage U_oc(soc), end of step", getter=_ph("U")),
-    Var("v_1", "output", "V", "voltage across the battery's polarisation pair (R_1 parallel to C_1)", getter=_ph("v1")),
-    Var("soc", "output", "1", "battery state of charge", getter=_ph("soc")),
-    Var("i_batt", "output", "A", "battery current, charging positive, end of step", getter=_ph("i_b")),
-    Var("i_dump", "output", "A", "current taken by the dump chopper, end of step", getter=_ph("i_dump")),
-    Var("i_aux", "output", "A", "auxiliary load current, end of step", getter=_ph("i_aux")),
+    Var("v_bus", "output", "V", "DC-link (capacitor) voltage, end of step (SpEhsa.v_bus)",
+        getter=physics_attr("v")),
+    Var("v_batt", "output", "V", "battery terminal voltage, end of step", getter=physics_attr("v_t")),
+    Var("u_oc", "output", "V", "battery open-circuit voltage U_oc(soc), end of step", getter=physics_attr("U")),
+    Var("v_1", "output", "V", "voltage across the battery's polarisation pair (R_1 parallel to C_1)",
+        getter=physics_attr("v1")),
+    Var("soc", "output", "1", "battery state of charge", getter=physics_attr("soc")),
+    Var("i_batt", "output", "A", "battery current, charging positive, end of step", getter=physics_attr("i_b")),
+    Var("i_dump", "output", "A", "current taken by the dump chopper, end of step",
+        getter=physics_attr("i_dump")),
+    Var("i_aux", "output", "A", "auxiliary load current, end of step", getter=physics_attr("i_aux")),
     Var("v_set", "output", "V", "dump chopper setpoint (sampled battery voltage at the cut-off, or V_dump)",
-        getter=_ph("V_set")),
+        getter=physics_attr("V_set")),
     Var("P_in", "output", "W", "power received from the rectifier (v_bus i_in), mean over the last step",
-        getter=_power("in")),
+        getter=physics_entry("P", "in")),
     Var("P_batt", "output", "W", "power into the battery's chemical store (U_oc i_batt), mean over the last step",
-        getter=_power("batt")),
-    Var("P_dump", "output", "W", "power taken by the dump path, mean over the last step", getter=_power("dump")),
+        getter=physics_entry("P", "batt")),
+    Var("P_dump", "output", "W", "power taken by the dump path, mean over the last step",
+        getter=physics_entry("P", "dump")),
     Var("P_aux", "output", "W", "power taken by the auxiliary load, mean over the last step",
-        getter=_power("aux")),
-    Var("E_in", "output", "J", "energy received from the rectifier since start", getter=_energy("in")),
+        getter=physics_entry("P", "aux")),
+    Var("E_in", "output", "J", "energy received from the rectifier since start",
+        getter=physics_entry("E", "in")),
     Var("E_batt", "output", "J", "energy into the battery's chemical store since start (integral of U_oc dq)",
-        getter=_energy("batt")),
-    Var("E_dump", "output", "J", "energy taken by the dump path since start", getter=_energy("dump")),
-    Var("E_aux", "output", "J", "energy taken by the auxiliary load since start", getter=_energy("aux")),
+        getter=physics_entry("E", "batt")),
+    Var("E_dump", "output", "J", "energy taken by the dump path since start",
+        getter=physics_entry("E", "dump")),
+    Var("E_aux", "output", "J", "energy taken by the auxiliary load since start",
+        getter=physics_entry("E", "aux")),
     Var("E_loss", "output", "J", "resistive loss since start (charge path R_s, battery R_0 and R_1)",
-        getter=lambda s: s.physics.loss_energy() if s.physics is not None else 0.0),
+        getter=of_physics(lambda c: c.loss_energy())),
     Var("E_stored", "output", "J", "energy in C_bus and C_1 now, less at start",
-        getter=lambda s: (s.physics.stored_energy() - s.physics.E_stored0) if s.physics is not None else 0.0),
+        getter=of_physics(lambda c: c.stored_energy() - c.E_stored0)),
     Var("charge_open", "output", "1", "1 while the charge controller holds the charge path open (battery full)",
-        getter=lambda s: int(not s.physics.closed) if s.physics is not None else 0, kind="integer"),
+        getter=of_physics(lambda c: int(not c.closed), before=0), kind="integer"),
     Var("aux_on", "output", "1", "1 while the auxiliary load is connected (low-voltage disconnect)",
-        getter=lambda s: int(s.physics.aux_on) if s.physics is not None else 0, kind="integer"),
-    Var("cutoffs", "output", "1", "number of times the charge path has opened", getter=_ph("cutoffs"),
+        getter=of_physics(lambda c: int(c.aux_on), before=0), kind="integer"),
+    Var("cutoffs", "output", "1", "number of times the charge path has opened", getter=physics_attr("cutoffs"),
         kind="integer"),
     Var("h_couple_max", "calculatedParameter", "s",
         "largest communication step for a stable explicit exchange with a source of R_src: R_src*C_bus",
-        getter=lambda s: coupling.h_stable(_params(s)["R_src"], _params(s)["C_bus"])),
+        getter=of_parameters(lambda p: coupling.h_stable(p["R_src"], p["C_bus"]))),
     Var("tau_bus", "calculatedParameter", "s", "bus time constant with the battery: C_bus*(R_s + R_0)",
-        getter=lambda s: _params(s)["C_bus"] * (_params(s)["R_s"] + _params(s)["R_0"])),
+        getter=of_parameters(lambda p: p["C_bus"] * (p["R_s"] + p["R_0"]))),
 )
 
 

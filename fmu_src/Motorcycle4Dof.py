@@ -13,6 +13,7 @@ from pythonfmu.enums import Fmi2Status
 
 from fmu_src.fmi import state as fmu_state
 from fmu_src.fmi.envelope import Bound
+from fmu_src.fmi.getters import of_parameters, of_physics, physics_attr, physics_entry
 from fmu_src.fmi.slave import MAX_SUBSTEPS, TIME_RTOL, PhysicsSlave, Var
 from fmu_src.vehicle.model import Motorcycle, model_state_names
 from fmu_src.vehicle.params import TABLE
@@ -26,48 +27,6 @@ Z_ROAD_MAX, DZ_ROAD_MAX, F_SHOCK_MAX = 10.0, 100.0, 1.0e6
 _NO_ROAD = "a road 10 m above or below the start is no suspension input"
 _NO_SPEED = "no suspension moves at 100 m/s"
 _NO_FORCE = "a motorcycle absorber carries kilonewtons; meganewtons are a diverging coupling"
-
-
-def _static(fn):
-    """Getter of a quantity derived from the parameters (safe on invalid ones)."""
-    def get(s):
-        try:
-            return fn(s.physics.p if s.physics is not None else s.parameters())
-        except (ZeroDivisionError, ValueError, OverflowError):
-            return 0.0
-    return get
-
-
-def _ph(fn, before):
-    """Getter from the physics after initialisation, ``before(params)`` until then."""
-    def get(s):
-        if s.physics is not None:
-            return fn(s.physics)
-        try:
-            return before(s.parameters())
-        except (ZeroDivisionError, ValueError, OverflowError):
-            return 0.0
-    return get
-
-
-def _zero(p):
-    return 0.0
-
-
-def _state(i):
-    return _ph(lambda m: m.s[i], _zero)
-
-
-def _kin(i, before=_zero):
-    return _ph(lambda m: m._kin[i], before)
-
-
-def _energy(term, sign=1.0):
-    return _ph(lambda m: sign * m.E[term], _zero)
-
-
-def _power(term):
-    return _ph(lambda m: m.P[term], _zero)
 
 
 VARIABLES = (
@@ -85,78 +44,84 @@ VARIABLES = (
         "rear absorber force, > 0 pushing its mounts apart, held over the step (rear_damper 0)", 0.0,
         lo=-F_SHOCK_MAX, hi=F_SHOCK_MAX, reason=_NO_FORCE),
     Var("x_shock", "output", "m", "rear shock stroke: compression from full extension, end of step",
-        getter=_kin(6, lambda p: p["sag_rear"]), display_unit="mm"),
+        getter=physics_entry("_kin", 6, lambda p: p["sag_rear"]), display_unit="mm"),
     Var("v_shock", "output", "m/s", "rear shock stroke rate dx_shock/dt (compression positive), end of step",
-        getter=_kin(7)),
+        getter=physics_entry("_kin", 7)),
     Var("a_body", "output", "m/s2", "vertical acceleration of the sprung mass at its centre of gravity",
-        getter=_ph(lambda m: m.a_body, _zero)),
+        getter=physics_attr("a_body")),
     Var("z_body", "output", "m", "sprung-mass centre of gravity height from static equilibrium (up)",
-        getter=_state(0)),
+        getter=physics_entry("s", 0)),
     Var("pitch", "output", "rad", "sprung-mass pitch from static equilibrium (nose down positive)",
-        getter=_state(1)),
-    Var("dz_body", "output", "m/s", "vertical velocity of the sprung-mass centre of gravity", getter=_state(4)),
-    Var("pitch_rate", "output", "rad/s", "pitch rate (nose down positive)", getter=_state(5)),
-    Var("z_wheel_front", "output", "m", "front wheel centre height from static equilibrium", getter=_state(2)),
-    Var("z_wheel_rear", "output", "m", "rear wheel centre height from static equilibrium", getter=_state(3)),
+        getter=physics_entry("s", 1)),
+    Var("dz_body", "output", "m/s", "vertical velocity of the sprung-mass centre of gravity",
+        getter=physics_entry("s", 4)),
+    Var("pitch_rate", "output", "rad/s", "pitch rate (nose down positive)", getter=physics_entry("s", 5)),
+    Var("z_wheel_front", "output", "m", "front wheel centre height from static equilibrium",
+        getter=physics_entry("s", 2)),
+    Var("z_wheel_rear", "output", "m", "rear wheel centre height from static equilibrium",
+        getter=physics_entry("s", 3)),
     Var("x_fork", "output", "m", "fork stroke along its axis: compression from full extension",
-        getter=_kin(4, lambda p: p["sag_front"]), display_unit="mm"),
-    Var("v_fork", "output", "m/s", "fork stroke rate (compression positive)", getter=_kin(5)),
+        getter=physics_entry("_kin", 4, lambda p: p["sag_front"]), display_unit="mm"),
+    Var("v_fork", "output", "m/s", "fork stroke rate (compression positive)", getter=physics_entry("_kin", 5)),
     Var("F_tyre_front", "output", "N", "front tyre vertical force, compression positive, static load included",
-        getter=_ph(lambda m: m.F_tyre_front, lambda p: Statics(p).F_tyre_front0)),
+        getter=physics_attr("F_tyre_front", lambda p: Statics(p).F_tyre_front0)),
     Var("F_tyre_rear", "output", "N", "rear tyre vertical force, compression positive, static load included",
-        getter=_ph(lambda m: m.F_tyre_rear, lambda p: Statics(p).F_tyre_rear0)),
+        getter=physics_attr("F_tyre_rear", lambda p: Statics(p).F_tyre_rear0)),
     Var("contact_front", "output", "1", "1 while the front tyre pushes on the road, 0 off the ground",
-        getter=_ph(lambda m: m.key[0], lambda p: 1), kind="integer"),
+        getter=physics_entry("key", 0, before=1), kind="integer"),
     Var("contact_rear", "output", "1", "1 while the rear tyre pushes on the road, 0 off the ground",
-        getter=_ph(lambda m: m.key[1], lambda p: 1), kind="integer"),
+        getter=physics_entry("key", 1, before=1), kind="integer"),
     Var("F_spring_rear", "output", "N", "rear spring force at the shock (preload included)",
-        getter=_ph(lambda m: m.p["k_rear"] * (m._kin[6] + m.st.preload_rear),
-                   lambda p: Statics(p).F_spring0)),
+        getter=of_physics(lambda m: m.p["k_rear"] * (m._kin[6] + m.st.preload_rear),
+                          lambda p: Statics(p).F_spring0)),
     Var("F_oil", "output", "N", "internal oil damper force at the shock (rear_damper 1, else 0)",
-        getter=_ph(lambda m: m.oil_force(), _zero)),
-    Var("P_front", "output", "W", "fork damper dissipation, mean over the last step", getter=_power("front")),
-    Var("E_front", "output", "J", "fork damper dissipation since start", getter=_energy("front")),
+        getter=of_physics(lambda m: m.oil_force())),
+    Var("P_front", "output", "W", "fork damper dissipation, mean over the last step",
+        getter=physics_entry("P", "front")),
+    Var("E_front", "output", "J", "fork damper dissipation since start", getter=physics_entry("E", "front")),
     Var("P_tyre", "output", "W", "tyre damping and relaxation loss (both tyres), mean over the last step",
-        getter=_power("tyre")),
+        getter=physics_entry("P", "tyre")),
     Var("E_tyre", "output", "J", "tyre damping and relaxation loss (both tyres) since start",
-        getter=_energy("tyre")),
+        getter=physics_entry("E", "tyre")),
     Var("P_rear", "output", "W", "internal oil damper dissipation, mean over the last step (rear_damper 1)",
-        getter=_power("rear")),
+        getter=physics_entry("P", "rear")),
     Var("E_rear", "output", "J", "internal oil damper dissipation since start (rear_damper 1)",
-        getter=_energy("rear")),
-    Var("E_stop", "output", "J", "fork and internal rear stop losses since start", getter=_energy("stop")),
-    Var("W_road", "output", "J", "work done by the road on the tyres since start", getter=_energy("road")),
+        getter=physics_entry("E", "rear")),
+    Var("E_stop", "output", "J", "fork and internal rear stop losses since start",
+        getter=physics_entry("E", "stop")),
+    Var("W_road", "output", "J", "work done by the road on the tyres since start",
+        getter=physics_entry("E", "road")),
     Var("W_shock", "output", "J", "work done by F_shock on the vehicle since start (-integral F_shock v_shock)",
-        getter=_energy("shock")),
+        getter=physics_entry("E", "shock")),
     Var("E_mech", "output", "J", "kinetic + gravitational + spring energy now less at start",
-        getter=_ph(lambda m: m.mechanical_energy(), _zero)),
+        getter=of_physics(lambda m: m.mechanical_energy())),
     Var("E_residual", "output", "J",
         "energy audit: W_road + W_shock - E_mech - E_front - E_tyre - E_rear - E_stop (about 0)",
-        getter=_ph(lambda m: m.energy_residual(), _zero)),
+        getter=of_physics(lambda m: m.energy_residual())),
     Var("preload_front", "calculatedParameter", "m", "fork spring compression at full extension (from sag_front)",
-        getter=_static(lambda p: Statics(p).preload_front), display_unit="mm"),
+        getter=of_parameters(lambda p: Statics(p).preload_front, invalid=0.0), display_unit="mm"),
     Var("preload_rear", "calculatedParameter", "m", "rear spring compression at full extension (from sag_rear)",
-        getter=_static(lambda p: Statics(p).preload_rear), display_unit="mm"),
+        getter=of_parameters(lambda p: Statics(p).preload_rear, invalid=0.0), display_unit="mm"),
     Var("F_tyre_front_static", "calculatedParameter", "N", "static front tyre load",
-        getter=_static(lambda p: Statics(p).F_tyre_front0)),
+        getter=of_parameters(lambda p: Statics(p).F_tyre_front0, invalid=0.0)),
     Var("F_tyre_rear_static", "calculatedParameter", "N", "static rear tyre load",
-        getter=_static(lambda p: Statics(p).F_tyre_rear0)),
+        getter=of_parameters(lambda p: Statics(p).F_tyre_rear0, invalid=0.0)),
     Var("wheel_rate_front", "calculatedParameter", "N/m", "front suspension rate at the wheel, k_fork/cos^2",
-        getter=_static(lambda p: Statics(p).k_wheel_front)),
+        getter=of_parameters(lambda p: Statics(p).k_wheel_front, invalid=0.0)),
     Var("wheel_rate_rear", "calculatedParameter", "N/m", "rear suspension rate at the wheel, k_rear/ratio^2",
-        getter=_static(lambda p: Statics(p).k_wheel_rear)),
+        getter=of_parameters(lambda p: Statics(p).k_wheel_rear, invalid=0.0)),
     Var("wheel_travel_rear", "calculatedParameter", "m", "rear wheel travel, stroke_rear * leverage_ratio",
-        getter=_static(lambda p: p["stroke_rear"] * p["leverage_ratio"]), display_unit="mm"),
+        getter=of_parameters(lambda p: p["stroke_rear"] * p["leverage_ratio"], invalid=0.0), display_unit="mm"),
     Var("zeta_rear_comp", "calculatedParameter", "1",
         "rear damping ratio with c_oil_comp at the shock (rear sprung share, tyre rigid)",
-        getter=_static(lambda p: damping_ratio_rear(p, p["c_oil_comp"]))),
+        getter=of_parameters(lambda p: damping_ratio_rear(p, p["c_oil_comp"]), invalid=0.0)),
     Var("zeta_rear_ext", "calculatedParameter", "1",
         "rear damping ratio with c_oil_ext at the shock (rear sprung share, tyre rigid)",
-        getter=_static(lambda p: damping_ratio_rear(p, p["c_oil_ext"]))),
+        getter=of_parameters(lambda p: damping_ratio_rear(p, p["c_oil_ext"]), invalid=0.0)),
     Var("zeta_front_comp", "calculatedParameter", "1", "front damping ratio with c_fork_comp",
-        getter=_static(lambda p: damping_ratio_front(p, p["c_fork_comp"]))),
+        getter=of_parameters(lambda p: damping_ratio_front(p, p["c_fork_comp"]), invalid=0.0)),
     Var("zeta_front_ext", "calculatedParameter", "1", "front damping ratio with c_fork_ext",
-        getter=_static(lambda p: damping_ratio_front(p, p["c_fork_ext"]))),
+        getter=of_parameters(lambda p: damping_ratio_front(p, p["c_fork_ext"]), invalid=0.0)),
 )
 
 

@@ -12,54 +12,42 @@ import math
 from pythonfmu.default_experiment import DefaultExperiment
 
 from fmu_src.fmi.envelope import Bound
+from fmu_src.fmi.getters import of_parameters, physics_attr
 from fmu_src.fmi.slave import PhysicsSlave, Var
 from fmu_src.road import iso8608
 from fmu_src.road.params import TABLE
 from fmu_src.road.profile import MAX_GRID, Road, grid_size, state_names
 
 
-def _ph(attr):
-    return lambda s: getattr(s.physics, attr) if s.physics is not None else 0.0
-
-
-def _delay(s):
-    p = s.parameters()
+def _delay(p):
+    """The rear wheel's delay [s] behind the front (0 standing still)."""
     return p["wheelbase"] * 3.6 / p["speed"] if p["speed"] > 0.0 else 0.0
 
 
-def _sigma(s):
-    p = s.parameters()
-    try:
-        if int(p["mode"]) != 0:
-            return 0.0
-        period = p["length"] + p["wheelbase"]
-        if not (0.0 < p["n_min"] < p["n_max"] and period * p["n_max"] <= 1.0e7):
-            return 0.0
-        return math.sqrt(iso8608.synthesis_variance(p["road_class"], period, p["n_min"], p["n_max"],
-                                                    p["waviness"]))
-    except (ValueError, ZeroDivisionError, OverflowError):
+def _sigma(p):
+    """The rms height [m] of the random road (mode 0) over one period; 0 otherwise, or
+    when the band cannot be synthesised (the parameter checks then refuse it)."""
+    if int(p["mode"]) != 0:
         return 0.0
-
-
-def _dx_grid(s):
-    p = s.parameters()
-    try:
-        return grid_size(p["length"], p["wheelbase"], p["dx"])[2]
-    except (ValueError, ZeroDivisionError, OverflowError):
+    period = p["length"] + p["wheelbase"]
+    if not (0.0 < p["n_min"] < p["n_max"] and period * p["n_max"] <= 1.0e7):
         return 0.0
+    return math.sqrt(iso8608.synthesis_variance(p["road_class"], period, p["n_min"], p["n_max"], p["waviness"]))
 
 
 VARIABLES = (
-    Var("z_front", "output", "m", "road height under the front wheel (upward)", getter=_ph("z_front")),
-    Var("z_rear", "output", "m", "road height under the rear wheel (upward)", getter=_ph("z_rear")),
-    Var("dz_front", "output", "m/s", "exact time derivative of z_front", getter=_ph("dz_front")),
-    Var("dz_rear", "output", "m/s", "exact time derivative of z_rear", getter=_ph("dz_rear")),
-    Var("s", "output", "m", "distance travelled by the front wheel since the start time", getter=_ph("s")),
-    Var("delay", "calculatedParameter", "s", "rear-wheel delay wheelbase/speed", getter=_delay),
+    Var("z_front", "output", "m", "road height under the front wheel (upward)", getter=physics_attr("z_front")),
+    Var("z_rear", "output", "m", "road height under the rear wheel (upward)", getter=physics_attr("z_rear")),
+    Var("dz_front", "output", "m/s", "exact time derivative of z_front", getter=physics_attr("dz_front")),
+    Var("dz_rear", "output", "m/s", "exact time derivative of z_rear", getter=physics_attr("dz_rear")),
+    Var("s", "output", "m", "distance travelled by the front wheel since the start time",
+        getter=physics_attr("s")),
+    Var("delay", "calculatedParameter", "s", "rear-wheel delay wheelbase/speed", getter=of_parameters(_delay)),
     Var("sigma_z", "calculatedParameter", "m",
-        "rms height of the synthesised random road over one period (mode 0; 0 otherwise)", getter=_sigma),
+        "rms height of the synthesised random road over one period (mode 0; 0 otherwise)",
+        getter=of_parameters(_sigma, invalid=0.0)),
     Var("dx_grid", "calculatedParameter", "m", "spacing of the interpolation grid actually used (mode 0)",
-        getter=_dx_grid),
+        getter=of_parameters(lambda p: grid_size(p["length"], p["wheelbase"], p["dx"])[2], invalid=0.0)),
 )
 
 

@@ -10,6 +10,7 @@ from pythonfmu.enums import Fmi2Status
 
 from fmu_src.fmi import state as fmu_state
 from fmu_src.fmi.envelope import Bound
+from fmu_src.fmi.getters import of_parameters, of_physics, physics_attr
 from fmu_src.fmi.slave import MAX_SUBSTEPS, TIME_RTOL, PhysicsSlave, Var
 from fmu_src.sp_ehsa import drivetrain, generator
 from fmu_src.sp_ehsa.absorber import Absorber, absorber_state_names
@@ -34,19 +35,6 @@ X_PAST = 1.0
 X_MIN, X_MAX = -X_PAST, 1.0 + X_PAST
 
 
-def _ph(attr):
-    return lambda s: getattr(s.physics, attr) if s.physics is not None else 0.0
-
-
-def _energy(term):
-    name = "E_" + term
-    return lambda s: getattr(s.physics, name) if s.physics is not None else 0.0
-
-
-def _params(s):
-    return s.physics.p if s.physics is not None else s.parameters()
-
-
 VARIABLES = (
     Var("x", "input", "m", "stroke: compression from full extension (0 extended, stroke compressed)", 0.02,
         display_unit="mm", lo=X_MIN, hi=X_MAX,
@@ -58,40 +46,41 @@ VARIABLES = (
     Var("v_bus", "input", "V", "DC-bus voltage behind the bridge rectifier (load_mode 2)", 12.0, lo=0.0,
         hi=V_BUS_MAX),
     Var("F", "output", "N", "force on the mounts, > 0 pushing them apart (see output_mode)",
-        getter=_ph("F_out")),
-    Var("F_end", "output", "N", "force on the mounts at the end of the step", getter=_ph("F_end")),
-    Var("F_mean", "output", "N", "force on the mounts averaged over the last step", getter=_ph("F_mean")),
-    Var("F_stop", "output", "N", "end-stop part of F at the end of the step", getter=_ph("F_stop")),
+        getter=physics_attr("F_out")),
+    Var("F_end", "output", "N", "force on the mounts at the end of the step", getter=physics_attr("F_end")),
+    Var("F_mean", "output", "N", "force on the mounts averaged over the last step",
+        getter=physics_attr("F_mean")),
+    Var("F_stop", "output", "N", "end-stop part of F at the end of the step", getter=physics_attr("F_stop")),
     Var("omega_gen", "output", "rad/s", "generator shaft speed (> 0 while compressing)",
-        getter=lambda s: s.physics.G * s.physics.u if s.physics is not None else 0.0),
+        getter=of_physics(lambda a: a.G * a.u)),
     Var("u_gen", "output", "V", "generator terminal voltage",
-        getter=lambda s: s.physics.terminal_voltage() if s.physics is not None else 0.0),
-    Var("i_gen", "output", "A", "generator current (> 0 while compressing)", getter=_ph("i")),
+        getter=of_physics(lambda a: a.terminal_voltage())),
+    Var("i_gen", "output", "A", "generator current (> 0 while compressing)", getter=physics_attr("i")),
     Var("i_dc", "output", "A", "rectified current into the DC bus (load_mode 2, >= 0)",
-        getter=lambda s: abs(s.physics.i) if (s.physics is not None and s.physics.mode == 2) else 0.0),
+        getter=of_physics(lambda a: abs(a.i) if a.mode == 2 else 0.0)),
     Var("P_elec", "output", "W", "electrical power to the load or bus, mean over the last step",
-        getter=_ph("P_elec")),
+        getter=physics_attr("P_elec")),
     Var("P_mech", "output", "W", "mechanical power absorbed (F*v), mean over the last step",
-        getter=_ph("P_mech")),
-    Var("E_mech", "output", "J", "mechanical energy absorbed since start", getter=_energy("mech")),
-    Var("E_elec", "output", "J", "electrical energy delivered since start", getter=_energy("elec")),
+        getter=physics_attr("P_mech")),
+    Var("E_mech", "output", "J", "mechanical energy absorbed since start", getter=physics_attr("E_mech")),
+    Var("E_elec", "output", "J", "electrical energy delivered since start", getter=physics_attr("E_elec")),
     Var("E_loss", "output", "J", "energy dissipated since start (gears, friction, copper, diodes, belt, stops)",
-        getter=lambda s: s.physics.loss_energy() if s.physics is not None else 0.0),
+        getter=of_physics(lambda a: a.loss_energy())),
     Var("E_stored", "output", "J", "energy stored now (kinetic, belt, inductance, stops) less at start",
-        getter=lambda s: (s.physics.stored_energy() - s.physics.E_stored0) if s.physics is not None else 0.0),
-    Var("E_gear", "output", "J", "gear-train loss since start", getter=_energy("gear")),
-    Var("E_fric", "output", "J", "friction loss since start", getter=_energy("fric")),
-    Var("E_copper", "output", "J", "generator copper loss since start", getter=_energy("copper")),
-    Var("d_belt", "output", "m", "belt stretch (clamp minus pulley rim travel)", getter=_ph("d"),
+        getter=of_physics(lambda a: a.stored_energy() - a.E_stored0)),
+    Var("E_gear", "output", "J", "gear-train loss since start", getter=physics_attr("E_gear")),
+    Var("E_fric", "output", "J", "friction loss since start", getter=physics_attr("E_fric")),
+    Var("E_copper", "output", "J", "generator copper loss since start", getter=physics_attr("E_copper")),
+    Var("d_belt", "output", "m", "belt stretch (clamp minus pulley rim travel)", getter=physics_attr("d"),
         display_unit="mm"),
-    Var("stop_hits", "output", "1", "number of excursions out of the stroke", getter=_ph("stop_hits"),
+    Var("stop_hits", "output", "1", "number of excursions out of the stroke", getter=physics_attr("stop_hits"),
         kind="integer"),
     Var("m_eq", "calculatedParameter", "kg", "equivalent mass, eq. (4) (plus idler pulley)",
-        getter=lambda s: drivetrain.m_eq(_params(s))),
+        getter=of_parameters(drivetrain.m_eq)),
     Var("c_eq_comp", "calculatedParameter", "N.s/m", "equivalent damping in compression, eq. (5) with R_comp",
-        getter=lambda s: generator.c_eq(_params(s), _params(s)["R_comp"])),
+        getter=of_parameters(lambda p: generator.c_eq(p, p["R_comp"]))),
     Var("c_eq_ext", "calculatedParameter", "N.s/m", "equivalent damping in extension, eq. (5) with R_ext",
-        getter=lambda s: generator.c_eq(_params(s), _params(s)["R_ext"])),
+        getter=of_parameters(lambda p: generator.c_eq(p, p["R_ext"]))),
 )
 
 
