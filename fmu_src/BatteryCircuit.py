@@ -98,6 +98,7 @@ class BatteryCircuit(PhysicsSlave):
     STATE = circuit_state_names()
     ENVELOPE = ENVELOPE
     SUBSTEP = "h_int"
+    CROSS_CHECK = staticmethod(cross_check)
     # model-description metadata (harness/model_description.py writes it; each claim is
     # checked by experiment in tests/test_model_description.py).
     #: 1 ms steps: the Fig. 19 pair's step, below R_src*C_bus/2 = 5.4 ms; 1 s: the bus
@@ -116,9 +117,6 @@ class BatteryCircuit(PhysicsSlave):
         c = Circuit(params)
         c.start(self.i_in)
         return c
-
-    def check_parameters(self, params):
-        return cross_check(params)
 
     def check_state(self, c):
         # the implicit midpoint rule closes the balance to round-off

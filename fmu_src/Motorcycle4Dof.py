@@ -17,7 +17,7 @@ from fmu_src.fmi.getters import of_parameters, of_physics, physics_attr, physics
 from fmu_src.fmi.slave import MAX_SUBSTEPS, TIME_RTOL, PhysicsSlave, Var
 from fmu_src.vehicle.model import Motorcycle, model_state_names
 from fmu_src.vehicle.params import TABLE
-from fmu_src.vehicle.statics import Statics, check, damping_ratio_front, damping_ratio_rear
+from fmu_src.vehicle.statics import Statics, cross_check, damping_ratio_front, damping_ratio_rear
 
 INPUTS = ("z_road_front", "z_road_rear", "dz_road_front", "dz_road_rear", "F_shock")
 TUPLES = ("y", "s", "u", "key", "_kin")
@@ -155,6 +155,7 @@ class Motorcycle4Dof(PhysicsSlave):
     STATE = model_state_names()
     ENVELOPE = ENVELOPE
     SUBSTEP = "h_max"
+    CROSS_CHECK = staticmethod(cross_check)
     # model-description metadata (harness/model_description.py writes it; each claim is
     # checked by experiment in tests/test_model_description.py).
     #: 1 ms steps: what the coupled system runs at (harness/system.py); 1 s: two periods of
@@ -197,11 +198,6 @@ class Motorcycle4Dof(PhysicsSlave):
         for name in TUPLES:
             setattr(physics, name, tuple(getattr(physics, name)))
         return physics
-
-    def check_parameters(self, params):
-        if any(p.check(params[p.name]) for p in TABLE):
-            return []       # the ranges are reported; derived checks need them to hold
-        return check(params)
 
     def do_step(self, current_time, step_size):
         # the common case in one test (initialised, in time, a step of bounded cost,

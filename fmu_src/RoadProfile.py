@@ -16,7 +16,7 @@ from fmu_src.fmi.getters import of_parameters, physics_attr
 from fmu_src.fmi.slave import PhysicsSlave, Var
 from fmu_src.road import iso8608
 from fmu_src.road.params import TABLE
-from fmu_src.road.profile import MAX_GRID, Road, grid_size, state_names
+from fmu_src.road.profile import Road, cross_check, grid_size, state_names
 
 
 def _delay(p):
@@ -69,6 +69,7 @@ class RoadProfile(PhysicsSlave):
     VARIABLES = VARIABLES
     STATE = state_names()
     ENVELOPE = ENVELOPE
+    CROSS_CHECK = staticmethod(cross_check)
     # model-description metadata (harness/model_description.py writes it; each claim is
     # checked by experiment in tests/test_model_description.py).
     #: 1 ms steps: what the coupled system runs at (harness/system.py); 1 s: 16.7 m of road
@@ -86,33 +87,6 @@ class RoadProfile(PhysicsSlave):
 
     def make_physics(self, params):
         return Road(params, self.start_time)
-
-    def check_parameters(self, params):
-        if any(p.check(params[p.name]) for p in TABLE):
-            return []           # the range checks have reported; the checks below need sane values
-        problems = []
-        mode = int(params["mode"])
-        if mode == 0:
-            n_min, n_max = params["n_min"], params["n_max"]
-            if not n_min < n_max:
-                problems.append(f"n_min = {n_min!r} 1/m must be below n_max = {n_max!r} 1/m")
-            if params["dx"] > 0.25 / n_max:
-                problems.append(f"dx = {params['dx']!r} m is too coarse for n_max = {n_max!r} 1/m:"
-                                f" must be <= 1/(4 n_max) = {0.25 / n_max:g} m")
-            period = params["length"] + params["wheelbase"]
-            if period * n_min < 1.0:
-                problems.append(f"length = {params['length']!r} m is too short for n_min = {n_min!r} 1/m:"
-                                f" length + wheelbase must be >= 1/n_min = {1.0 / n_min:g} m")
-            elif not problems:
-                n = grid_size(params["length"], params["wheelbase"], params["dx"])[1]
-                if n > MAX_GRID:
-                    problems.append(f"length = {params['length']!r} m with dx = {params['dx']!r} m needs a"
-                                    f" grid of {n} points, more than {MAX_GRID}: shorten length or raise dx")
-        elif mode == 1:
-            if not params["bump_height"] < 0.5 * params["bump_length"]:
-                problems.append(f"bump_height = {params['bump_height']!r} m must be below bump_length/2 ="
-                                f" {0.5 * params['bump_length']!r} m (a circular arc up to a semicircle)")
-        return problems
 
     def physics_step(self, t, h):
         self.physics.step(t, h)

@@ -14,7 +14,7 @@ from fmu_src.fmi.getters import of_parameters, of_physics, physics_attr
 from fmu_src.fmi.slave import MAX_SUBSTEPS, TIME_RTOL, PhysicsSlave, Var
 from fmu_src.sp_ehsa import drivetrain, generator
 from fmu_src.sp_ehsa.absorber import Absorber, absorber_state_names
-from fmu_src.sp_ehsa.params import TABLE
+from fmu_src.sp_ehsa.params import TABLE, cross_check
 
 _INF = float("inf")
 #: largest R_load [Ohm]: open terminals (as the R_comp/R_ext range); far above it the
@@ -114,6 +114,7 @@ class SpEhsa(PhysicsSlave):
     STATE = absorber_state_names()
     ENVELOPE = ENVELOPE
     SUBSTEP = "h_max"
+    CROSS_CHECK = staticmethod(cross_check)
     # model-description metadata (harness/model_description.py writes it; each claim is
     # checked by experiment in tests/test_model_description.py).
     #: 1 ms steps: h_max, and within h_warn (coupling through the belt is validated to 2 ms);
@@ -136,13 +137,6 @@ class SpEhsa(PhysicsSlave):
         a = Absorber(params)
         a.start(self.x, self.v, self.R_load, self.v_bus)
         return a
-
-    def check_parameters(self, params):
-        problems = []
-        if params["K_i"] < params["K_gen"]:
-            problems.append(f"K_i = {params['K_i']!r} N.m/A is below K_gen = {params['K_gen']!r} V.s/rad:"
-                            " the machine would create energy")
-        return problems
 
     def _arm(self, physics):
         super()._arm(physics)

@@ -12,6 +12,10 @@ fmus/native/) keeps, one suite for all of them:
   for bit;
 - two instances stepped in turn give what each gives alone;
 - reset gives a fresh instance: the same run again, bit for bit;
+- parameters each inside its range but refused together by the FMU's cross-parameter
+  check are refused wherever parameters take effect: at exitInitializationMode, and in
+  a state handed to setFMUstate (the instance then unchanged), with a message naming
+  them (Python FMUs: the glue's one hook);
 - a value outside a declared min/max (an input at doStep, a parameter at
   exitInitializationMode) gives a non-OK status (discard or error; fatal only where
   pythonfmu can give nothing else, a Python FMU's parameters) and the host lives on
@@ -91,7 +95,7 @@ def unzipped(path):
 class Instance:
     """One FMU instance through FMPy's low-level classes, FMI 2.0 or 3.0."""
 
-    def __init__(self, path, name="contract", params=None, start=None, init=True):
+    def __init__(self, path, name="contract", params=None, start=None, init=True, logging=False):
         self.md = md = read_model_description(str(path))
         self.fmi3 = md.fmiVersion.startswith("3")
         self.model = md.coSimulation.modelIdentifier
@@ -100,7 +104,7 @@ class Instance:
         cls = FMU3Slave if self.fmi3 else FMU2Slave
         token = md.instantiationToken if self.fmi3 else md.guid     # FMPy calls both guid
         self.fmu = cls(guid=token, unzipDirectory=unzipped(path), modelIdentifier=self.model, instanceName=name)
-        self.fmu.instantiate()
+        self.fmu.instantiate(loggingOn=logging)
         self.t = 0.0
         self.params = dict(PARAMS.get(self.model, {}) if params is None else params)
         self.start = dict(start if start is not None else inputs(self.model, 0))
@@ -369,3 +373,78 @@ def test_a_value_outside_its_declared_range_is_refused_and_the_host_lives(fmu, c
         allowed.add(4)
     assert out["status"] in allowed, f"status {out['status']}, expected one of {sorted(allowed)}"
     assert out["alive"]
+
+
+# ------------------------------------------------------------------ cross-parameter rules
+#: per Python FMU, parameters each inside its range that its cross_check refuses
+#: together, and the words the refusal must name
+CROSS = {
+    "SpEhsa": ({"K_i": 0.05}, ("K_i", "K_gen", "create energy")),
+    "BatteryCircuit": ({"V_rec": 14.5}, ("V_rec", "V_max", "hysteresis")),
+    "Motorcycle4Dof": ({"cg_from_rear": 1.5}, ("cg_from_rear", "wheelbase")),
+    "RoadProfile": ({"n_min": 3.0}, ("n_min", "n_max")),
+}
+
+CROSS_CHILD = r"""
+import json, sys
+sys.path.insert(0, {tests!r})
+sys.path.insert(0, {root!r})
+from pathlib import Path
+from fmpy.fmi1 import FMICallException
+from test_fmu_contract import Instance
+path, bad = Path({path!r}), {bad!r}
+out = {{}}
+s = Instance(path, "cross_init", params=bad, init=False, logging=True)
+try:
+    s.initialise()
+    out["init"] = 0
+except FMICallException as e:
+    out["init"] = int(e.status)
+s.fmu.freeInstance()
+g = Instance(path, "cross_state", logging=True)
+g.run(0, 50)
+good, t = g.get_state(), g.t
+blob = json.loads(g.serialize(good).decode("utf-8"))
+blob["vars"].update(bad)
+edited = g.deserialize(json.dumps(blob).encode("utf-8"))
+ref = g.run(50, 80)
+g.set_state(good)
+g.t = t
+print("--- setFMUstate", flush=True)
+try:
+    g.set_state(edited)
+    out["state"] = 0
+except FMICallException as e:
+    out["state"] = int(e.status)
+out["unchanged"] = g.run(50, 80) == ref
+g.free()
+out["alive"] = True
+print(json.dumps(out))
+"""
+
+
+def test_every_python_fmu_has_a_cross_parameter_case():
+    assert set(CROSS) == {_model(p) for p in ALL if p.parent == FMUS}
+
+
+@pytest.mark.parametrize("fmu", [p for p in ALL if p.parent == FMUS], ids=lambda p: p.stem)
+def test_parameters_refused_together_are_refused_at_initialisation_and_in_a_state(fmu):
+    """The cross-parameter hook runs wherever parameters take effect: a set each inside
+    its range that the FMU's cross_check refuses is refused at exitInitializationMode
+    and, written into a saved state, by setFMUstate, which leaves the instance as it was
+    (the run from the good state replays bit for bit); each time the message names the
+    parameters, and the host lives through freeInstance."""
+    bad, words = CROSS[_model(fmu)]
+    code = CROSS_CHILD.format(tests=str(ROOT / "tests"), root=str(ROOT), path=str(fmu), bad=bad)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, f"the host died ({r.returncode}): {r.stderr[-2000:]}"
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    at_init, at_state = r.stdout.split("--- setFMUstate")
+    # pythonfmu ignores exitInitializationMode's return value: the glue raises (fmi2Fatal,
+    # the host kept alive); setFMUstate likewise
+    assert out["init"] == 4 and out["state"] == 4, out
+    for text, where in ((at_init, "parameters refused"), (at_state, "setFMUstate refused")):
+        line = next((ln for ln in text.splitlines() if where in ln), "")
+        assert line and all(w in line for w in words), (where, words, text[-1500:])
+    assert out["unchanged"] and out["alive"]
+

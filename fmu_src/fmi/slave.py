@@ -5,6 +5,10 @@ with a message, and save the full internal state.
 A slave subclasses ``PhysicsSlave`` and provides:
 
 - ``TABLE``: the parameter table (``params_table.Param``), declared as parameters;
+- ``CROSS_CHECK``: the rules between parameters, ``cross_check(p) -> list of reasons``
+  (one line each, naming the parameters and values; empty if ``p`` is admissible), a
+  function of the FMU's physics or params module, declared as
+  ``staticmethod(cross_check)``; it sees every value inside its own range;
 - ``VARIABLES``: inputs, outputs and calculated parameters (``Var``);
 - ``make_physics(params)``: build the physics object from validated parameters;
 - ``physics_step(t, h)``: advance it; return a list of warning texts;
@@ -121,6 +125,7 @@ class PhysicsSlave(Fmi2Slave):
     STATE = ()
     ENVELOPE = ()
     SUBSTEP = None
+    CROSS_CHECK = None
 
     @classmethod
     def declarations(cls):
@@ -184,10 +189,7 @@ class PhysicsSlave(Fmi2Slave):
         params = self.parameters()
         problems = [r for r in (p.check(params[p.name]) for p in self.TABLE) if r]
         if not problems:  # cross-checks assume every value is in its range
-            try:
-                problems = self.check_parameters(params)
-            except Exception as e:      # noqa: BLE001
-                problems = [f"parameter check failed ({type(e).__name__}: {e})"]
+            problems = self.check_parameters(params)
         if problems:
             self._fail(f"parameters refused: {'; '.join(problems)}")
         reason = self.check_inputs()
@@ -226,8 +228,16 @@ class PhysicsSlave(Fmi2Slave):
         return tuple((b,) + b.resolve(params) for b in cls.ENVELOPE)
 
     def check_parameters(self, params):
-        """Cross-parameter checks beyond each range; list of reasons."""
-        return []
+        """The slave's ``CROSS_CHECK`` on ``params`` (every value already inside its
+        range), as a list of reasons; a check that raises is itself the reason. Called
+        wherever parameters take effect: exitInitializationMode and setFMUstate, which
+        log and refuse."""
+        if self.CROSS_CHECK is None:
+            return []
+        try:
+            return list(self.CROSS_CHECK(params))
+        except Exception as e:      # noqa: BLE001 -- a refusal, never a crash
+            return [f"parameter check failed ({type(e).__name__}: {e})"]
 
     def check_inputs(self):
         """None, or the reason the first input out of its declared range is refused."""

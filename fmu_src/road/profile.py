@@ -95,6 +95,37 @@ def grid_size(length, wheelbase, dx):
     return period, n, period / n
 
 
+def cross_check(p):
+    """Checks between parameters beyond each range (every value already inside its
+    range); list of one-line reasons. Mode 0: the band n_min..n_max is a band, the
+    grid resolves n_max (four points a wavelength), one period holds the longest
+    wavelength 1/n_min, and the grid fits MAX_GRID. Mode 1: the bump is a circular arc
+    up to a semicircle."""
+    problems = []
+    mode = int(p["mode"])
+    if mode == 0:
+        n_min, n_max = p["n_min"], p["n_max"]
+        if not n_min < n_max:
+            problems.append(f"n_min = {n_min!r} 1/m must be below n_max = {n_max!r} 1/m")
+        if p["dx"] > 0.25 / n_max:
+            problems.append(f"dx = {p['dx']!r} m is too coarse for n_max = {n_max!r} 1/m:"
+                            f" must be <= 1/(4 n_max) = {0.25 / n_max:g} m")
+        period = p["length"] + p["wheelbase"]
+        if period * n_min < 1.0:
+            problems.append(f"length = {p['length']!r} m is too short for n_min = {n_min!r} 1/m:"
+                            f" length + wheelbase must be >= 1/n_min = {1.0 / n_min:g} m")
+        elif not problems:
+            n = grid_size(p["length"], p["wheelbase"], p["dx"])[1]
+            if n > MAX_GRID:
+                problems.append(f"length = {p['length']!r} m with dx = {p['dx']!r} m needs a"
+                                f" grid of {n} points, more than {MAX_GRID}: shorten length or raise dx")
+    elif mode == 1:
+        if not p["bump_height"] < 0.5 * p["bump_length"]:
+            problems.append(f"bump_height = {p['bump_height']!r} m must be below bump_length/2 ="
+                            f" {0.5 * p['bump_length']!r} m (a circular arc up to a semicircle)")
+    return problems
+
+
 def _grid_key(p):
     return (int(p["road_class"]), int(p["seed"]), float(p["n_min"]), float(p["n_max"]),
             float(p["waviness"]), float(p["length"]), float(p["wheelbase"]), float(p["dx"]))

@@ -150,3 +150,12 @@ def parameter_set(name):
     values = dict(DEFAULTS)
     values.update(PARAMETER_SETS[name])
     return values
+
+
+def cross_check(p):
+    """Checks between parameters beyond each range; list of one-line reasons."""
+    problems = []
+    if p["K_i"] < p["K_gen"]:
+        problems.append(f"K_i = {p['K_i']!r} N.m/A is below K_gen = {p['K_gen']!r} V.s/rad:"
+                        " the machine would create energy")
+    return problems

@@ -61,7 +61,7 @@ def damping_ratio_front(p, c_fork):
     return (c_fork / st.cos_fork ** 2) / (2.0 * math.sqrt(st.k_wheel_front * m))
 
 
-def check(p):
+def cross_check(p):
     """Cross-parameter reasons to refuse ``p`` (each range is checked by the table)."""
     problems = []
     if p["cg_from_rear"] >= p["wheelbase"]:
