@@ -18,6 +18,10 @@ from fmu_src.fmi.envelope import Bound
 from fmu_src.fmi.getters import of_parameters, of_physics, physics_attr, physics_entry
 from fmu_src.fmi.slave import PhysicsSlave, Var
 
+#: the fmu_src packages this FMU ships besides the shared ones (params_table, fmi), its
+#: own physics package first: harness/build.py reads it, so the build has no list of its own
+PACKAGES = ("battery",)
+
 #: largest i_in [A] accepted: the bridge behind a 12 V generator delivers tens of
 #: amperes (30 A peak on the bump); a kiloampere is a diverging coupling
 I_IN_MAX = 1.0e3

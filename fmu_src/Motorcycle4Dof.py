@@ -19,6 +19,10 @@ from fmu_src.vehicle.model import Motorcycle, model_state_names
 from fmu_src.vehicle.params import TABLE
 from fmu_src.vehicle.statics import Statics, cross_check, damping_ratio_front, damping_ratio_rear
 
+#: the fmu_src packages this FMU ships besides the shared ones (params_table, fmi), its
+#: own physics package first: harness/build.py reads it, so the build has no list of its own
+PACKAGES = ("vehicle", "numerics")
+
 INPUTS = ("z_road_front", "z_road_rear", "dz_road_front", "dz_road_rear", "F_shock")
 TUPLES = ("y", "s", "u", "key", "_kin")
 _INF = math.inf

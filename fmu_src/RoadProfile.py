@@ -18,6 +18,10 @@ from fmu_src.road import iso8608
 from fmu_src.road.params import TABLE
 from fmu_src.road.profile import Road, cross_check, grid_size, state_names
 
+#: the fmu_src packages this FMU ships besides the shared ones (params_table, fmi), its
+#: own physics package first: harness/build.py reads it, so the build has no list of its own
+PACKAGES = ("road",)
+
 
 def _delay(p):
     """The rear wheel's delay [s] behind the front (0 standing still)."""

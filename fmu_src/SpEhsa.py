@@ -16,6 +16,10 @@ from fmu_src.sp_ehsa import drivetrain, generator
 from fmu_src.sp_ehsa.absorber import Absorber, absorber_state_names
 from fmu_src.sp_ehsa.params import TABLE, cross_check
 
+#: the fmu_src packages this FMU ships besides the shared ones (params_table, fmi), its
+#: own physics package first: harness/build.py reads it, so the build has no list of its own
+PACKAGES = ("sp_ehsa", "numerics")
+
 _INF = float("inf")
 #: largest R_load [Ohm]: open terminals (as the R_comp/R_ext range); far above it the
 #: electrical pole -R/L_i is so fast that the per-step update loses the energy audit

@@ -12,6 +12,7 @@ GUID derived from the content, and rewrites the archive (sorted entries, fixed
 timestamps), so that the same sources give byte-identical FMUs.
 """
 
+import ast
 import hashlib
 import importlib.util
 import json
@@ -36,18 +37,43 @@ FMUS = ROOT / "fmus"
 SHARED_MODULES = ("__init__.py", "params_table.py")
 SHARED_PACKAGES = ("fmi",)
 
-#: model name -> physics packages (under fmu_src) it ships besides ``fmi``
-MODELS = {
-    "SpEhsa": ("sp_ehsa", "numerics"),
-    "Motorcycle4Dof": ("vehicle", "numerics"),
-    "BatteryCircuit": ("battery",),
-    "RoadProfile": ("road",),
-}
+
+
+def declared_packages(script):
+    """The packages (under fmu_src) the slave script ``script`` ships besides the shared
+    ones: its module-level ``PACKAGES = (...)``, read with ``ast`` (the slave is not
+    imported); None if it declares none."""
+    tree = ast.parse(Path(script).read_text(), filename=str(script))
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "PACKAGES"
+                                                for t in node.targets):
+            return tuple(ast.literal_eval(node.value))
+    return None
+
+
+def slave_scripts(src=SRC):
+    """model name -> its declared packages, for every slave script at the top of ``src``
+    (a script that declares ``PACKAGES`` is an FMU; the shared modules declare none)."""
+    out = {}
+    for script in sorted(Path(src).glob("*.py")):
+        packages = declared_packages(script)
+        if packages is not None:
+            out[script.stem] = packages
+    return out
+
+
+#: model name -> the physics packages (under fmu_src) it ships besides the shared ones:
+#: each slave's own ``PACKAGES``, its physics package first
+MODELS = slave_scripts()
+
 
 def _spec(model, script=None, packages=None):
     script = Path(script) if script else SRC / f"{model}.py"
-    packages = tuple(packages) if packages is not None else MODELS[model]
-    return script, SHARED_PACKAGES + packages
+    if packages is None:
+        packages = declared_packages(script)
+        if packages is None:
+            raise ValueError(f"{script.name} declares no PACKAGES (the fmu_src packages its FMU ships)")
+    return script, SHARED_PACKAGES + tuple(packages)
 
 
 def _source_files(model, script=None, packages=None):
@@ -103,7 +129,8 @@ def build_model(model, dest_dir=FMUS, script=None, packages=None):
     """Build ``fmus/<model>.fmu`` (or into ``dest_dir``); return its path.
 
     ``script``/``packages`` build a slave that is not in MODELS (the benchmark's
-    trivial slave) through the same pipeline. The build runs in a fresh interpreter:
+    trivial slave) through the same pipeline; ``packages`` defaults to what the
+    script declares (``PACKAGES``). The build runs in a fresh interpreter:
     a process that has run a pythonfmu FMU holds that FMU's vendored copy of
     ``pythonfmu`` (which has no binaries) under the installed package's name.
     """

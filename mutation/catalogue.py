@@ -22,6 +22,8 @@ them fail by construction, and they rebuild everything twice).
 from dataclasses import dataclass
 from pathlib import Path
 
+from harness.build import slave_scripts
+
 
 class CatalogueError(Exception):
     """A mutation that cannot be applied as written (its snippet is not in its file
@@ -67,13 +69,16 @@ class Mutation:
         return path
 
 
+#: model -> the fmu_src packages its FMU ships, as each slave script declares them
+#: (``PACKAGES``, its own physics package first; what the build ships)
+_SHIPS = slave_scripts()
+
 #: slave script -> its physics package
-SLAVE_PACKAGE = {"SpEhsa": "sp_ehsa", "BatteryCircuit": "battery", "Motorcycle4Dof": "vehicle",
-                 "RoadProfile": "road"}
+SLAVE_PACKAGE = {model: packages[0] for model, packages in _SHIPS.items()}
 
 #: physics package -> the FMUs that ship it (what a mutation of it must rebuild)
-MODELS = {"sp_ehsa": ("SpEhsa",), "battery": ("BatteryCircuit",), "vehicle": ("Motorcycle4Dof",),
-          "road": ("RoadProfile",), "numerics": ("SpEhsa", "Motorcycle4Dof")}
+MODELS = {package: tuple(m for m, packages in _SHIPS.items() if package in packages)
+          for package in sorted({p for packages in _SHIPS.values() for p in packages})}
 
 #: each list cheapest file first (a killed mutation stops at its first failure)
 _SPEHSA = ["test_spehsa_contract.py", "test_sp_ehsa_physics.py", "test_physics_kills.py",

@@ -87,3 +87,59 @@ def test_physics_imports_only_its_tree_and_the_standard_library(path):
             assert ".".join(pkg) in SHARED or pkg[1] in PHYSICS or mod in SHARED, (path, mod)
         else:
             assert top in allowed_std, f"{path.relative_to(ROOT)} imports {mod}"
+
+
+# ------------------------------------------------------------------ slaves
+def _declared():
+    from harness.build import slave_scripts
+    return slave_scripts(SRC)
+
+
+def _reached_packages(script):
+    """The fmu_src packages a slave script reaches through its imports and theirs."""
+    seen, todo = set(), [script]
+    done = set()
+    while todo:
+        path = todo.pop()
+        if path in done:
+            continue
+        done.add(path)
+        for mod in imports(path):
+            parts = mod.split(".")
+            if parts[0] != "fmu_src" or len(parts) < 2 or not (SRC / parts[1]).is_dir():
+                continue
+            if parts[1] not in seen:
+                seen.add(parts[1])
+                todo += [p for p in (SRC / parts[1]).rglob("*.py") if "__pycache__" not in p.parts]
+    return seen
+
+
+def test_every_fmu_declares_its_packages():
+    assert set(_declared()) == {"SpEhsa", "BatteryCircuit", "Motorcycle4Dof", "RoadProfile"}
+
+
+@pytest.mark.parametrize("model", sorted(_declared()))
+def test_a_slave_declares_exactly_the_packages_it_imports(model):
+    """``PACKAGES`` (what the build ships) is what the slave and its physics import:
+    a package missing from it would be absent from the FMU, one too many would ship
+    dead code and rebuild the FMU for mutations that cannot reach it."""
+    declared = _declared()[model]
+    assert len(set(declared)) == len(declared)
+    assert set(declared) == _reached_packages(SRC / f"{model}.py") - {"fmi"}
+
+
+@pytest.mark.parametrize("model", sorted(_declared()))
+def test_a_slaves_cross_parameter_rules_live_in_its_own_physics(model):
+    """The slave declares the hook (``CROSS_CHECK = staticmethod(cross_check)``) and
+    imports ``cross_check`` from its own physics package (``PACKAGES[0]``): the rules
+    are physics, the slave holds none."""
+    path = SRC / f"{model}.py"
+    tree = ast.parse(path.read_text())
+    own = _declared()[model][0]
+    sources = [n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)
+               and any(a.name == "cross_check" for a in n.names)]
+    assert len(sources) == 1 and sources[0].startswith(f"fmu_src.{own}."), sources
+    hooks = [n for n in ast.walk(tree) if isinstance(n, ast.Assign)
+             and any(isinstance(t, ast.Name) and t.id == "CROSS_CHECK" for t in n.targets)]
+    assert len(hooks) == 1 and ast.unparse(hooks[0].value) == "staticmethod(cross_check)"
+    assert "def check_parameters" not in path.read_text()

@@ -3,6 +3,7 @@ still describes the sources, and that applying a mutation changes exactly its sn
 (The mutation run itself is `make mutate`: minutes per mutation, not part of the suite.)"""
 
 import py_compile
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -43,10 +44,23 @@ def test_selected_pinned_and_stale_tests_exist():
 
 
 def test_each_package_rebuilds_the_fmus_that_ship_it():
-    """catalogue.MODELS agrees with the build's own list of what each FMU ships."""
-    from harness.build import MODELS as BUILD
+    """catalogue.MODELS (read from the slaves' own ``PACKAGES`` declarations, as the
+    build reads them) names exactly the committed FMUs whose resources hold the
+    package, and every package the catalogue mutates is shipped by one at least."""
+    from harness.build import FMUS, declared_packages
+    shipped = {}
+    for fmu in sorted(FMUS.glob("*.fmu")):
+        model = fmu.stem
+        # resources/<model>_<digest>/<package>/<module>.py: the versioned physics tree
+        for n in zipfile.ZipFile(fmu).namelist():
+            parts = n.split("/")
+            if len(parts) == 4 and parts[0] == "resources" and parts[1].startswith(f"{model.lower()}_"):
+                shipped.setdefault(parts[2], set()).add(model)
+        assert declared_packages(ROOT / "fmu_src" / f"{model}.py")[0] == catalogue.SLAVE_PACKAGE[model]
     for package, models in catalogue.MODELS.items():
-        assert set(models) == {m for m, pkgs in BUILD.items() if package in pkgs}, package
+        assert models and set(models) == shipped[package], package
+    assert set(shipped) - {"fmi"} == set(catalogue.MODELS)
+    assert {m.package for m in CATALOGUE} <= set(catalogue.MODELS)
 
 
 def _copy(tmp_path):
