@@ -152,7 +152,7 @@ def main(argv=None):
         trivial_native = native_build.build_model("Trivial", 2, dest=tmp / "native",
                                                   targets=["x86_64-linux-gnu.2.17"])
         from harness.build import build_model
-        trivial_py = build_model("Trivial", tmp / "python", script=str(TRIVIAL_SCRIPT), packages=())
+        trivial_py = build_model("Trivial", tmp / "python", script=str(TRIVIAL_SCRIPT))
         fmus = {("native", "BatteryCircuit"): ROOT / "fmus" / "native" / "fmi2" / "BatteryCircuit.fmu",
                 ("native", "SpEhsa"): ROOT / "fmus" / "native" / "fmi2" / "SpEhsa.fmu",
                 ("native", "Trivial"): trivial_native,

@@ -82,7 +82,7 @@ def stroke_samples(n=PERIOD):
 # ---------------------------------------------------------------------- builds
 def build_trivial(dest_dir):
     from harness.build import build_model
-    return build_model("Trivial", dest_dir, script=str(TRIVIAL_SCRIPT), packages=())
+    return build_model("Trivial", dest_dir, script=str(TRIVIAL_SCRIPT))
 
 
 def build_spehsa(dest_dir):

@@ -12,6 +12,9 @@ import math
 from fmu_src.fmi.slave import PhysicsSlave, Var
 from fmu_src.params_table import Param
 
+#: no physics package: the FMU ships the shared modules only (harness/build.py reads it)
+PACKAGES = ()
+
 TABLE = (
     Param("load_mode", 0, "1", "0: R_comp/R_ext by direction, 1: R_load input, 2: bridge onto v_bus",
           "assumed (mirrors SpEhsa's parameter; no effect here)", lo=0, hi=2, kind="integer"),
