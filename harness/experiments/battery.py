@@ -2,12 +2,14 @@
 bus) and BatteryCircuit co-simulated by ``harness.pair`` under the paper's sine (0.04 m
 at 1 Hz, end stops moved out of the way: stroke 0.12 m, centred at 0.06 m), and the
 analysis of the runs: dead band, active-zone slope, mean force, the damping through
-the charge controller's cut-off, energy closure across the two FMUs, step comparison.
+the charge controller's cut-off, energy closure across the two FMUs, step comparison,
+the coupling condition of the exchange.
 ``harness.scenarios.fig19`` runs these, tabulates and plots.
 """
 
 import numpy as np
 
+from fmu_src.battery import coupling
 from fmu_src.sp_ehsa import drivetrain, generator
 from fmu_src.sp_ehsa.params import parameter_set
 from harness.motion import Sine
@@ -29,6 +31,12 @@ LONG = {"full": {"soc0": 0.05, "Q_nom": 0.04, "t_end": 55.0},
 #: short cut-off run: damping through the cut-off, step comparison, energy closure
 CUT = {"soc0": 0.9974, "Q_nom": 0.5}
 CUT_T = {"full": 6.0, "quick": 4.5}
+#: the cut-off run's variants: the dump chopper at its fixed setpoint V_dump, and no dump
+#: path at all (a setpoint of 60 V, above any emf of the sine: the chopper never conducts)
+FIXED_SETPOINT = {"dump_latch": 0}
+NO_DUMP = {"dump_latch": 0, "V_dump": 60.0}
+#: N/m: a near-rigid belt (SpEhsa's k_c), to tell the belt's lag from the damper
+RIGID_BELT = 1e9
 
 S_OUT = ("F_mean", "omega_gen", "E_elec")
 B_OUT = ("v_batt", "soc", "u_oc", "i_batt", "i_dump", "v_set", "E_in", "E_batt", "E_dump", "E_aux",
@@ -48,6 +56,12 @@ def motion(amplitude=AMPLITUDE, frequency=FREQUENCY):
     return Sine(amplitude, frequency, OFFSET)
 
 
+def bus_resistance(bp):
+    """What the bridge sees behind the bus while the battery charges [Ohm]: the charge
+    path R_s and the battery's series R_0 (BatteryCircuit parameters ``bp``)."""
+    return bp["R_s"] + bp["R_0"]
+
+
 def friction_force(p):
     """Coulomb friction seen at the stroke [N]: T_cu B (power flowing into the train)."""
     return p["T_cu"] * drivetrain.torque_gain(p, drivetrain.stage_factors(p, True, int(p["efficiency_model"])))
@@ -64,9 +78,8 @@ def electrical_slope(p, R_bus):
 # ------------------------------------------------------------------ analysis
 def _kinematics(res, h, amplitude, frequency):
     """Stroke velocity and acceleration at each step's midpoint (the sine is known)."""
-    w = 2.0 * np.pi * frequency
-    tm = res["t"] - 0.5 * h
-    return amplitude * w * np.cos(w * tm), -amplitude * w * w * np.sin(w * tm)
+    m, tm = motion(amplitude, frequency), res["t"] - 0.5 * h
+    return m.velocity(tm), m.acceleration(tm)
 
 
 def _rotor(res, p, h):
@@ -201,6 +214,60 @@ def run_cutoff(h, t_end, battery=None, every=1):
     bp.update(battery or {})
     return run_pair(motion(), t_end, h, spehsa_params(), bp, s_outputs=S_OUT, b_outputs=B_OUT,
                     every=every, name="fig19_cut")
+
+
+def run_long(cfg, h=H):
+    """The long run (Fig. 19a): ``cfg`` one of ``LONG`` (soc0, scaled Q_nom, t_end)."""
+    return run_pair(motion(), cfg["t_end"], h, spehsa_params(), {"soc0": cfg["soc0"], "Q_nom": cfg["Q_nom"]},
+                    s_outputs=S_OUT, b_outputs=B_OUT, name="fig19_long")
+
+
+def state_marks(res, states=STATES):
+    """Where a run passes the battery states of points 1-3: [(label, index of the first
+    step at or beyond that soc)], the states it reaches only."""
+    n = len(res["t"])
+    return [(label, min(int(np.searchsorted(res["soc"], soc)), n - 1))
+            for label, soc in states if res["soc"][-1] >= soc]
+
+
+def value_at(res, key, t):
+    """``res[key]`` at the first step at or after time t [s]."""
+    return float(res[key][np.searchsorted(res["t"], t)])
+
+
+def spread(values):
+    """Largest / smallest of ``values`` [1]: 1 when they are all the same."""
+    return max(values) / min(values)
+
+
+def falls_monotonically(values):
+    """Each value below the one before it."""
+    return all(x > y for x, y in zip(values, values[1:]))
+
+
+def substeps(h, bp):
+    """How many of BatteryCircuit's internal substeps (at most ``h_int``) one
+    communication step h takes, for the coupling matrix."""
+    return max(1, int(np.ceil(h / bp["h_int"] - 1e-9)))
+
+
+def coupling_condition(p, bp, h=H):
+    """The Jacobi exchange's stability at step h (``fmu_src.battery.coupling``):
+    (h / (R_i C_bus), {"capacitor only" | "battery path": (exact decay per step of
+    the circuit's slowest mode, the exchange's spectral radius)}). Stable iff the ratio
+    is below 1 with the capacitor alone on the bus."""
+    ratio = h / coupling.h_stable(p["R_i"], bp["C_bus"])
+    n_sub = substeps(h, bp)
+    radii = {}
+    for g, lab in ((0.0, "capacitor only"), (1.0 / bus_resistance(bp), "battery path")):
+        rho = coupling.spectral_radius(coupling.jacobi_matrix(h, p["R_i"], p["L_i"], bp["C_bus"], g, n_sub))
+        radii[lab] = (coupling.exact_radius(h, p["R_i"], p["L_i"], bp["C_bus"], g), rho)
+    return ratio, radii
+
+
+#: the unit of each quantity ``step_pairs`` compares
+STEP_UNITS = {"mean |F|": "N", "E_elec": "J", "E_batt": "J", "E_dump": "J", "v_batt end": "V",
+              "cut-off time": "s", "peak v_bus": "V"}
 
 
 def step_pairs(res, ref):

@@ -20,17 +20,16 @@ centred at 0.06 m (the paper's Section VI study has no end stop either).
 """
 
 
-import numpy as np
-
-from fmu_src.battery import coupling, ocv
+from fmu_src.battery import ocv
 from fmu_src.battery.params import DEFAULTS as BATTERY_DEFAULTS
 from harness import options, plots
-from harness.experiments.battery import (AMPLITUDE, B_OUT, CUT, CUT_T, FREQUENCY, H, H_REF, LONG,  # noqa: F401
-                                         OFFSET, STATES, STROKE, S_OUT, closure, cutoff_time,
-                                         damping_around_cutoff, electrical_slope, friction_force,
-                                         half_cycle_means, motion, run_cutoff, run_states, spehsa_params,
-                                         step_differences, step_pairs)
-from harness.pair import run_pair
+from harness.errors import UserError
+from harness.experiments.battery import (AMPLITUDE, CUT, CUT_T, FIXED_SETPOINT, FREQUENCY, H, H_REF, LONG, NO_DUMP,
+                                         OFFSET, RIGID_BELT, STEP_UNITS, STROKE, bus_resistance, closure,
+                                         coupling_condition, cutoff_time, damping_around_cutoff, electrical_slope,
+                                         falls_monotonically, friction_force, half_cycle_means, run_cutoff,
+                                         run_long, run_states, spehsa_params, spread, state_marks, step_pairs,
+                                         value_at)
 from harness.report import Section
 from harness.tables import write_csv
 
@@ -38,28 +37,27 @@ NAME = "fig19"
 TITLE = "Fig. 19: battery state of charge and the damping of the SP-EHSA (bridge, capacitor, battery)"
 
 
-# ------------------------------------------------------------------ scenario
 def add_arguments(parser):
     parser.add_argument("--long-capacity", type=options.FINITE, default=None,
                         help="scaled capacity Q_nom [A.h] of the long (Fig. 19a) run")
 
 
-def _write_csv(path, header, columns):
-    write_csv(path, header, ([f"{q:.9g}" if isinstance(q, float) else q for q in row] for row in zip(*columns)))
-
-
-def run(args, out):
-    from harness.errors import UserError
-
-    mode = "quick" if args.quick else "full"
-    long_cfg = dict(LONG[mode])
+def _long_config(args, mode):
+    """The long run's ``LONG`` entry, with ``--long-capacity`` if given."""
+    cfg = dict(LONG[mode])
     if args.long_capacity is not None:
         if not (0.0 < args.long_capacity <= 10.0):
             raise UserError(f"--long-capacity {args.long_capacity!r} A.h must be in (0, 10]")
-        long_cfg["Q_nom"] = args.long_capacity
-    p = spehsa_params()
-    bd = BATTERY_DEFAULTS
-    R_bus = bd["R_s"] + bd["R_0"]
+        cfg["Q_nom"] = args.long_capacity
+    return cfg
+
+
+def run(args, out):
+    """Run points 1-3, the long run and the cut-off runs (``harness.experiments.battery``),
+    then tabulate, plot and write the CSVs; returns the report section."""
+    mode = "quick" if args.quick else "full"
+    long_cfg = _long_config(args, mode)
+    p, bd = spehsa_params(), BATTERY_DEFAULTS
     sec = Section(NAME, TITLE, "python -m harness fig19" + (" --quick" if args.quick else ""),
                   f"SpEhsa motorcycle set, load_mode 2 (bridge, V_f {p['V_f']:g} V), stroke {STROKE:g} m "
                   f"(end stops out of the way: the paper's {AMPLITUDE * 1e3:g} mm sine spans "
@@ -67,11 +65,33 @@ def run(args, out):
                   f"at {FREQUENCY:g} Hz about x = {OFFSET * 1e3:g} mm; BatteryCircuit defaults ({ocv.CHEMISTRY}, "
                   f"Q_nom {bd['Q_nom']:g} A.h, C_bus {bd['C_bus']:g} F); Jacobi exchange, step {H * 1e3:g} ms")
 
-    # --- points 1-3 ---
-    periods = 2 if args.quick else 3
-    states = run_states(H, periods)
-    c_theory = electrical_slope(p, R_bus)
-    rigid = run_states(H, 2, spehsa_over={"k_c": 1e9})
+    states = run_states(H, 2 if args.quick else 3)
+    rigid = run_states(H, 2, spehsa_over={"k_c": RIGID_BELT})
+    long = run_long(long_cfg)
+    T, every = CUT_T[mode], int(round(H / H_REF))
+    cuts = {"cut": run_cutoff(H, T), "fixed": run_cutoff(H, T, FIXED_SETPOINT), "nodump": run_cutoff(H, T, NO_DUMP)}
+    refs = {"cut": run_cutoff(H_REF, T, every=every), "nodump": run_cutoff(H_REF, T, NO_DUMP, every=every)}
+
+    _point_rows(sec, p, states, rigid)
+    _long_rows(sec, long, long_cfg)
+    _cutoff_rows(sec, cuts, refs)
+    _coupling_rows(sec, p)
+    sec.figures.append(_plot_long_and_states(out / "fig19.png", long, long_cfg, states))
+    sec.figures.append(_plot_cutoff(out / "fig19_cutoff.png", cuts))
+    _write_csvs(out, states, long)
+    _notes(sec, p)
+    return sec
+
+
+# ------------------------------------------------------------------ rows
+def _each(runs, key):
+    """``key`` of each run's analysis, in the order of the runs."""
+    return [a[key] for _, a in runs.values()]
+
+
+def _point_rows(sec, p, states, rigid):
+    """Points 1-3: dead band, slopes, mean force; the slopes' spread."""
+    c_theory = electrical_slope(p, bus_resistance(BATTERY_DEFAULTS))
     for label, (_res, a) in states.items():
         sec.add(f"point {label}: bus voltage before conduction", None, a["v_bus_rest"], "V",
                 note=f"battery soc {a['soc']:.3f}")
@@ -84,96 +104,90 @@ def run(args, out):
         sec.add(f"point {label}: active-zone slope (stroke speed)", None, a["slope_stroke"], "N.s/m",
                 note="lower than the rotor's: belt compliance (c/k_c = 19 ms lag)")
         sec.add(f"point {label}: mean |F|", None, a["mean_F"], "N")
-    sl = [a["slope_rotor"] for _, a in states.values()]
-    ss = [a["slope_stroke"] for _, a in states.values()]
-    sr = [a["slope_stroke"] for _, a in rigid.values()]
-    sec.add("active-zone slope, largest / smallest of points 1-3 (rotor rim speed)", 1.0, max(sl) / min(sl), "1",
-            tol=5.0, note="paper VI: the slope of the active zone remains constant")
-    sec.add("same, stroke speed, near-rigid belt (k_c 1e9)", 1.0, max(sr) / min(sr), "1", tol=5.0)
-    sec.add("same, stroke speed, default belt", 1.0, max(ss) / min(ss), "1",
+    sec.add("active-zone slope, largest / smallest of points 1-3 (rotor rim speed)", 1.0,
+            spread(_each(states, "slope_rotor")), "1", tol=5.0,
+            note="paper VI: the slope of the active zone remains constant")
+    sec.add(f"same, stroke speed, near-rigid belt (k_c {_sci(RIGID_BELT)})", 1.0, spread(_each(rigid, "slope_stroke")),
+            "1", tol=5.0)
+    sec.add("same, stroke speed, default belt", 1.0, spread(_each(states, "slope_stroke")), "1",
             note="the belt's lag transient is a larger share of the shorter pulses at high voltage")
-    mf = [a["mean_F"] for _, a in states.values()]
+    mf = _each(states, "mean_F")
     sec.add("mean |F| point 3 / point 1", None, mf[-1] / mf[0], "1",
             note="paper: the average force decreases notably as the charging voltage increases; "
-                 + ("falls monotonically" if all(x > y for x, y in zip(mf, mf[1:])) else "NOT monotonic"))
+                 + ("falls monotonically" if falls_monotonically(mf) else "NOT monotonic"))
 
-    # --- long run (Fig. 19a) ---
-    lp = {"soc0": long_cfg["soc0"], "Q_nom": long_cfg["Q_nom"]}
-    long = run_pair(motion(), long_cfg["t_end"], H, p, lp, s_outputs=S_OUT, b_outputs=B_OUT, name="fig19_long")
+
+def _long_rows(sec, long, cfg):
+    """Fig. 19a's long run: the scaled capacity, the cut-off, the energy closure."""
+    bd = BATTERY_DEFAULTS
     t_c = cutoff_time(long)
-    e, terms, rel = closure(long)
-    sec.add("long run: capacity (scaled)", None, long_cfg["Q_nom"], "A.h",
+    e, terms, _rel = closure(long)
+    sec.add("long run: capacity (scaled)", None, cfg["Q_nom"], "A.h",
             note=f"scaled from {bd['Q_nom']:g} A.h so the charge takes seconds; R_0, R_1, C_1 as the full pack")
     sec.add("long run: cut-off time", None, t_c, "s",
-            note=f"soc0 {lp['soc0']:g}; the charge path opens at v_batt = {bd['V_max']:g} V")
+            note=f"soc0 {cfg['soc0']:g}; the charge path opens at v_batt = {bd['V_max']:g} V")
     if t_c is not None:
-        kc = np.searchsorted(long["t"], t_c)
-        sec.add("long run: soc at cut-off", None, float(long["soc"][kc]), "1")
+        sec.add("long run: soc at cut-off", None, value_at(long, "soc", t_c), "1")
     sec.add("long run: energy closure, E_batt + E_dump + E_aux + stored + losses vs SpEhsa E_elec", e, terms,
             "J", tol=0.5, note="the two FMUs' books, exchanged at 1 ms")
 
-    # --- cut-off run: damping held, step comparison, closure ---
-    T = CUT_T[mode]
-    every = int(round(H / H_REF))
-    cut = run_cutoff(H, T)
-    fixed = run_cutoff(H, T, {"dump_latch": 0})
-    nodump = run_cutoff(H, T, {"dump_latch": 0, "V_dump": 60.0})
-    t_c2 = cutoff_time(cut)
-    sec.add("cut-off run: cut-off time", None, t_c2, "s",
+
+def _cutoff_rows(sec, cuts, refs):
+    """The cut-off run: the damping held through it, 1 ms against 0.1 ms, the closure."""
+    bd = BATTERY_DEFAULTS
+    sec.add("cut-off run: cut-off time", None, cutoff_time(cuts["cut"]), "s",
             note=f"soc0 {CUT['soc0']:g}, Q_nom {CUT['Q_nom']:g} A.h (scaled 1/10 so the voltage moves "
                  "tens of mV per cycle, as the BMS sees it)")
-    for r, lab, tol in ((cut, "dump chopper (setpoint sampled at cut-off)", 5.0),
-                        (fixed, f"dump chopper, fixed V_dump {bd['V_dump']:g} V", None),
-                        (nodump, "no dump path (capacitor only)", None)):
-        held = damping_around_cutoff(r)
+    for key, lab, tol in (("cut", "dump chopper (setpoint sampled at cut-off)", 5.0),
+                          ("fixed", f"dump chopper, fixed V_dump {bd['V_dump']:g} V", None),
+                          ("nodump", "no dump path (capacitor only)", None)):
+        held = damping_around_cutoff(cuts[key])
         if held:
             sec.add(f"mean |F| after / before cut-off: {lab}", 1.0 if tol else None, held[2], "1", tol=tol,
                     note=f"last half-cycle before {held[0]:.1f} N, next four after {held[1]:.1f} N")
-    ref = run_cutoff(H_REF, T, every=every)
-    units = {"mean |F|": "N", "E_elec": "J", "E_batt": "J", "E_dump": "J", "v_batt end": "V",
-             "cut-off time": "s", "peak v_bus": "V"}
-    for k, (a, b) in step_pairs(cut, ref).items():
-        sec.add(f"cut-off run at 1 ms (paper column: 0.1 ms): {k}", b, a, units[k], tol=2.0)
-    ref_nd = run_cutoff(H_REF, T, {"dump_latch": 0, "V_dump": 60.0}, every=every)
-    for k, (a, b) in step_pairs(nodump, ref_nd).items():
+    for k, (a, b) in step_pairs(cuts["cut"], refs["cut"]).items():
+        sec.add(f"cut-off run at 1 ms (paper column: 0.1 ms): {k}", b, a, STEP_UNITS[k], tol=2.0)
+    for k, (a, b) in step_pairs(cuts["nodump"], refs["nodump"]).items():
         if k in ("E_elec", "E_batt", "peak v_bus", "mean |F|"):
             sec.add(f"no-dump run (capacitor only after cut-off) at 1 ms (paper column: 0.1 ms): {k}", b, a,
-                    units[k], tol=2.0, note="the capacitor-only bus is the weakest point of the exchange"
+                    STEP_UNITS[k], tol=2.0, note="the capacitor-only bus is the weakest point of the exchange"
                     if k == "peak v_bus" else "")
-    for r, lab, tol in ((cut, "cut-off run", 0.5), (nodump, "no-dump run", None)):
-        e, terms, rel = closure(r)
+    for key, lab, tol in (("cut", "cut-off run", 0.5), ("nodump", "no-dump run", None)):
+        e, terms, _rel = closure(cuts[key])
         sec.add(f"{lab}: energy closure at 1 ms (paper column: SpEhsa E_elec)", e, terms, "J", tol=tol,
                 note="" if tol else "Jacobi books differ by about (h/2) int i dv: largest while the "
                 "capacitor alone charges; Gauss-Seidel telescopes it away")
 
-    # --- coupling condition ---
-    ratio = H / coupling.h_stable(p["R_i"], bd["C_bus"])
-    n_sub = max(1, int(np.ceil(H / bd["h_int"] - 1e-9)))
+
+def _coupling_rows(sec, p):
+    """The coupling condition h < R_i C_bus and the exchange's decay against the circuit's."""
+    ratio, radii = coupling_condition(p, BATTERY_DEFAULTS, H)
     sec.add("coupling: h / (R_i C_bus)", None, ratio, "1",
             note="the Jacobi exchange is stable iff < 1 (capacitor only on the bus); margin x"
                  f"{1.0 / ratio:.1f}")
-    for g, lab in ((0.0, "capacitor only"), (1.0 / R_bus, "battery path")):
-        rho = coupling.spectral_radius(coupling.jacobi_matrix(H, p["R_i"], p["L_i"], bd["C_bus"], g, n_sub))
-        ex = coupling.exact_radius(H, p["R_i"], p["L_i"], bd["C_bus"], g)
+    for lab, (ex, rho) in radii.items():
         sec.add(f"coupling: Jacobi decay per step vs exact, {lab}", ex, rho, "1",
                 note="slowest mode of the exchange against the circuit's own")
 
-    # --- figures ---
+
+# ------------------------------------------------------------------ figures, CSV, prose
+def _plot_long_and_states(path, long, cfg, states):
+    """a) the long run's battery voltage with points 1-3 marked; b), c) F-x and F-v of
+    the last period of each point."""
     fig, ax = plots.figure(3, 1, size=(5.2, 4.0))
     a0 = ax[0][0]
     a0.plot(long["t"], long["v_batt"], lw=0.6, label="battery terminal v_batt")
     a0.plot(long["t"], long["u_oc"], lw=1.2, label="open-circuit U_oc")
-    for label, soc_pt in STATES:
-        if long["soc"][-1] >= soc_pt:
-            k = min(int(np.searchsorted(long["soc"], soc_pt)), len(long["t"]) - 1)
-            a0.plot(long["t"][k], long["u_oc"][k], "o", color="k")
-            a0.annotate(label.split()[0], (long["t"][k], long["u_oc"][k]), textcoords="offset points",
-                        xytext=(-10, 6))
+    for label, k in state_marks(long):
+        a0.plot(long["t"][k], long["u_oc"][k], "o", color="k")
+        a0.annotate(label.split()[0], (long["t"][k], long["u_oc"][k]), textcoords="offset points",
+                    xytext=(-10, 6))
+    t_c = cutoff_time(long)
     if t_c is not None:
         a0.axvline(t_c, color="r", ls=":", label="charge path opens")
     a0.set_xlabel("time [s]")
     a0.set_ylabel("voltage [V]")
-    a0.set_title(f"a) battery voltage (Q_nom scaled to {long_cfg['Q_nom']:g} A.h)")
+    a0.set_title(f"a) battery voltage (Q_nom scaled to {cfg['Q_nom']:g} A.h)")
     a0.legend(fontsize=7)
     for label, (r, a) in states.items():
         keep = r["t"] > r["t"][-1] - 1.0 / FREQUENCY
@@ -186,38 +200,64 @@ def run(args, out):
     ax[0][2].set_xlabel("velocity [m/s]")
     ax[0][2].set_ylabel("force [N]")
     ax[0][2].set_title("c) force-velocity")
-    sec.figures.append(plots.save(fig, out / "fig19.png"))
+    return plots.save(fig, path)
 
+
+def _plot_cutoff(path, cuts):
+    """Mean |F| per half-cycle and the bus voltage through the cut-off, per dump variant."""
+    V_dump = BATTERY_DEFAULTS["V_dump"]
+    t_c = cutoff_time(cuts["cut"])
     fig, ax = plots.figure(2, 1, size=(6.0, 4.0))
-    for r, lab in ((cut, "dump, setpoint sampled"), (fixed, f"dump, fixed {bd['V_dump']:g} V"),
-                   (nodump, "no dump path")):
+    for key, lab in (("cut", "dump, setpoint sampled"), ("fixed", f"dump, fixed {V_dump:g} V"),
+                     ("nodump", "no dump path")):
+        r = cuts[key]
         mids, m = half_cycle_means(r["t"], r["F_mean"], FREQUENCY)
         ax[0][0].plot(mids, m, ".-", label=lab)
         ax[0][1].plot(r["t"], r["v_bus"], lw=0.7, label=f"v_bus, {lab}")
     for a in ax[0]:
-        if t_c2 is not None:
-            a.axvline(t_c2, color="r", ls=":", label="charge path opens")
+        if t_c is not None:
+            a.axvline(t_c, color="r", ls=":", label="charge path opens")
         a.set_xlabel("time [s]")
         a.legend(fontsize=7)
     ax[0][0].set_ylabel("mean |F| per half-cycle [N]")
     ax[0][0].set_title("damping through the cut-off")
     ax[0][1].set_ylabel("bus voltage [V]")
     ax[0][1].set_title("bus through the cut-off")
-    sec.figures.append(plots.save(fig, out / "fig19_cutoff.png"))
+    return plots.save(fig, path)
 
-    # --- CSV ---
-    cols = {"state": [], "t_s": [], "x_m": [], "v_mps": [], "F_N": [], "i_dc_A": [], "v_bus_V": []}
+
+def _write_columns(path, header, columns):
+    write_csv(path, header, ([f"{q:.9g}" if isinstance(q, float) else q for q in row] for row in zip(*columns)))
+
+
+#: fig19_states.csv: column -> run output
+STATE_COLUMNS = {"t_s": "t", "x_m": "x", "v_mps": "v", "F_N": "F_mean", "i_dc_A": "i_dc", "v_bus_V": "v_bus"}
+#: fig19_long.csv: the long run's outputs, every LONG_EVERY-th step
+LONG_COLUMNS = ("t", "x", "v", "F_mean", "i_dc", "v_bus", "v_batt", "u_oc", "soc", "i_batt", "i_dump", "charge_open")
+LONG_EVERY = 5
+
+
+def _write_csvs(out, states, long):
+    """fig19_states.csv (points 1-3, every step) and fig19_long.csv (the long run)."""
+    cols = {"state": [], **{key: [] for key in STATE_COLUMNS}}
     for label, (r, _a) in states.items():
-        n = len(r["t"])
-        cols["state"] += [label] * n
-        for key, src in (("t_s", "t"), ("x_m", "x"), ("v_mps", "v"), ("F_N", "F_mean"), ("i_dc_A", "i_dc"),
-                         ("v_bus_V", "v_bus")):
+        cols["state"] += [label] * len(r["t"])
+        for key, src in STATE_COLUMNS.items():
             cols[key] += [float(q) for q in r[src]]
-    _write_csv(out / "fig19_states.csv", list(cols), list(cols.values()))
-    step = 5
-    names = ("t", "x", "v", "F_mean", "i_dc", "v_bus", "v_batt", "u_oc", "soc", "i_batt", "i_dump", "charge_open")
-    _write_csv(out / "fig19_long.csv", list(names), [[float(q) for q in long[k][::step]] for k in names])
+    _write_columns(out / "fig19_states.csv", list(cols), list(cols.values()))
+    _write_columns(out / "fig19_long.csv", list(LONG_COLUMNS),
+                   [[float(q) for q in long[k][::LONG_EVERY]] for k in LONG_COLUMNS])
 
+
+def _sci(x):
+    """A round number the way the prose writes it: 2e6, 1e9 (``:g`` would give 2e+06)."""
+    mantissa, _, exponent = f"{x:g}".partition("e")
+    return f"{mantissa}e{int(exponent)}" if exponent else mantissa
+
+
+def _notes(sec, p):
+    """How the points, the slopes and the cut-off runs are read."""
+    bd = BATTERY_DEFAULTS
     sec.note("Points 1-3 are separate runs at the nominal capacity, so each is a snapshot at one battery "
              "state, like the paper's; the long run (capacity scaled down so the charge takes seconds, not "
              "hours) is Fig. 19a and passes the same states (marked). The dead-band velocity is the knee of "
@@ -226,7 +266,7 @@ def run(args, out):
              f"T_cu B = {friction_force(p):.1f} N; v_th uses the bus voltage just before conduction.")
     sec.note("The active-zone slope is fitted against the rotor rim speed u = omega_gen/G (the slope of the "
              "electrical damper, which the paper says stays constant) and against the stroke speed. With "
-             "SpEhsa's belt (k_c 2e6 N/m) the rotor lags the stroke by about c/k_c = 19 ms in the active "
+             f"SpEhsa's belt (k_c {_sci(p['k_c'])} N/m) the rotor lags the stroke by about c/k_c = 19 ms in the active "
              "zone, so the stroke-speed slope is lower and drifts with the pulse length; with a near-rigid "
              "belt both coincide.")
     sec.note("After the cut-off the dump chopper regulates the bus to the battery's terminal voltage "
@@ -236,4 +276,3 @@ def run(args, out):
              "capacitor charges up to the emf peak and only friction is left. The cut-off run uses a "
              "capacity scaled to 1/10 so that the BMS sees the voltage rise tens of mV per cycle; the "
              "long run's much stronger scaling crosses the end-of-charge knee within one cycle.")
-    return sec
