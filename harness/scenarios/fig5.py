@@ -35,10 +35,10 @@ def add_arguments(parser):
     parser.add_argument("--frequency", type=options.FINITE, default=FREQUENCY, help="sine frequency [Hz]")
 
 
-def _fit(t, f, amp, w, x0):
-    x = amp * np.sin(w * t)
-    v = amp * w * np.cos(w * t)
-    a = -amp * w * w * np.sin(w * t)
+def _fit(t, f, centred, x0):
+    """Least squares F = m a + c v + k (x - x0) + F0 of the force f at times t, the
+    stroke ``centred`` about x0 (a ``Sine`` with offset 0). Returns ((m, c, k, F0), x, v)."""
+    x, v, a = centred(t), centred.velocity(t), centred.acceleration(t)
     A = np.c_[a, v, x, np.ones_like(t)]
     coef, *_ = np.linalg.lstsq(A, f, rcond=None)
     return coef, x + x0, v
@@ -63,7 +63,8 @@ def _check_signal(amp, freq):
 def run(args, out):
     amp, freq = args.amplitude, args.frequency
     _check_signal(amp, freq)
-    w = 2.0 * np.pi * freq
+    centred = Sine(amp, freq, 0.0)
+    w = centred.w
     t_end = 3.0 / freq if args.quick else 5.0 / freq
     base = parameter_set("motorcycle")
     base.update(load_mode=1, T_cu=0.0, backlash=0.0, efficiency_model=0)
@@ -83,12 +84,12 @@ def run(args, out):
     fits = {}
     for label, p in cases.items():
         t, f = run_case(p, amp, freq, t_end)
-        coef, x, v = _fit(t, f, amp, w, OFFSET)
+        coef, x, v = _fit(t, f, centred, OFFSET)
         curves[label] = (t, x, v, f)
         fits[label] = coef
 
     t, x, v, f = curves["paper efficiency (model 0)"]
-    a = -amp * w * w * np.sin(w * t)
+    a = centred.acceleration(t)
     f_eq = m_eq * a + c_eq * v + k_eq * (x - OFFSET)
     nrmsd = 100.0 * np.sqrt(np.mean((f - f_eq) ** 2)) / (f_eq.max() - f_eq.min())
 
