@@ -142,9 +142,12 @@ def run(args, out):
              "error) skips 5 % of the half period before and 15 % after each reversal, and the start: "
              "there the force is the backlash's lost motion and re-engagement, which the paper's model "
              "has not. The unmasked fit is shown beside it.")
-    if any(r.synthetic for r in recs):
+    syn = [r for r in recs if r.synthetic]
+    if syn:
+        backlash = float(syn[0].meta.get("truth_backlash", "nan"))
         sec.note("The shipped records are SYNTHETIC (data/bench/SYNTHETIC_*.csv): the SpEhsa FMU with "
-                 f"known friction (0.020, {T_CU_PAPER:g}, 0.050 N.m), 0.5 mm backlash and seeded sensor noise. "
+                 f"known friction (0.020, {T_CU_PAPER:g}, 0.050 N.m), {backlash * 1e3:g} mm backlash and seeded "
+                 "sensor noise. "
                  "Recovering their T_cu verifies the identification procedure; it says nothing about "
                  "the real prototype. A user's own record goes in with --record (format: docs/bench.md).")
     return sec

@@ -6,7 +6,7 @@ for triangles of 10 mm amplitude ("20 mm travel") at 0.5, 2, 4 Hz: NRMSD of the 
 voltage.
 
 Here the records are SYNTHETIC (data/bench/SYNTHETIC_fig11_*.csv): the bench model
-with T_cu = 0.0327 N.m, 0.5 mm backlash and seeded sensor noise stand in for the
+with the paper's T_cu, the synthetic prototype's backlash and seeded sensor noise stand in for the
 prototype. The prediction is the paper's kind of model: the same FMU without backlash,
 with the T_cu identified by the Fig. 10 procedure on the quasi-static record and f_vi
 dropped, driven by each record's low-passed displacement. NRMSD = RMS(model - record)
@@ -46,7 +46,7 @@ def add_arguments(parser):
 
 
 def identified_T_cu():
-    """T_cu by the Fig. 10 procedure on the shipped quasi-static record (0.0327 truth)."""
+    """T_cu by the Fig. 10 procedure on the shipped quasi-static record (the paper's value is the truth)."""
     return identification.primary_T_cu()
 
 

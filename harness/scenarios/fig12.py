@@ -5,8 +5,8 @@ sinusoidal displacement with a small amplitude. The substantial effect of the ba
 on power generation can be seen ... The backlash effect is not introduced in the
 model." No amplitude, frequency or number is given.
 
-Here: the bench model (calibrated generator, T_cu 0.0327 N.m) with and without the
-synthetic prototype's backlash (0.5 mm at the stroke, ``bench.BACKLASH``), sine of
+Here: the bench model (calibrated generator, the paper's T_cu) with and without the
+synthetic prototype's backlash (at the stroke, ``bench.BACKLASH``), sine of
 1 mm at 2 Hz on 10 ohm (assumed), and a sweep of the amplitude showing where the
 backlash stops mattering. The FMU's backlash is a dead zone of the belt path: inside
 it the generator is disconnected from the stroke, coasts and is stopped by friction,
@@ -14,8 +14,11 @@ then is re-engaged with an impact through the belt stiffness.
 """
 
 
+import math
+
 import numpy as np
 
+from fmu_src.sp_ehsa import drivetrain
 from harness import bench, options, plots
 from harness.errors import UserError
 from harness.report import Section
@@ -100,8 +103,11 @@ def run(args, out):
     write_csv(out / "fig12_sweep.csv",
               ["amplitude_m", "u_rms_no_backlash_V", "u_rms_backlash_V", "P_mean_no_backlash_W", "P_mean_backlash_W"],
               ([f"{q:.7g}" for q in row] for row in sweep))
+    b, pp = bench.BACKLASH, r0.params
+    G = drivetrain.gear_ratio(pp["r_pp"], pp["k_ec"], pp["k_mul"])
     sec.note("The backlash is the FMU's own (parameter `backlash`, a dead zone of the belt path); its "
-             "value 0.5 mm at the stroke (0.34 rad at the generator, 1.4 deg at the pulley) is our "
+             f"value {b * 1e3:g} mm at the stroke ({G * b:.2f} rad at the generator, "
+             f"{math.degrees(b / pp['r_pp']):.1f} deg at the pulley) is our "
              "assumption for the synthetic prototype: planetary and bevel play plus belt-tooth clearance. "
              "The paper gives no number.")
     return sec

@@ -99,7 +99,7 @@ def run(args, out):
              f"and the ratio of test (b) to test (a) is 4^2 = 16 for every K, R_i, friction and gear "
              f"efficiency (FMU: {cal.model_ratio:.2f}). Friction changes the force, not P_elec; even "
              f"L_i = 1 H only brings the ratio to {hy[[k for k in hy if k.startswith('inductance')][0]][0]:.1f}; "
-             "a 0.5 mm backlash raises the mean ratio (a 2 mm one lowers the peak ratio to "
+             f"a {bench.BACKLASH * 1e3:g} mm backlash raises the mean ratio (a 2 mm one lowers the peak ratio to "
              f"{hy['backlash 2 mm'][0]:.1f} through the rotor's re-engagement overshoot, while cutting the mean "
              "power); reading one number as a peak and the other as a mean gives 8 or 32; only the "
              f"mechanical power F.v, whose friction part grows like A f, has a ratio near 6.25 "

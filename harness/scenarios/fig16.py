@@ -18,12 +18,15 @@ stretch of the class B, 60 km/h road.
 """
 
 
+import math
+
 import numpy as np
 
 from fmu_src.sp_ehsa.params import DEFAULTS as SPEHSA_DEFAULTS
 from harness import options, plots, sweep, system
 from harness.drive import drive
 from harness.experiments import bump, road
+from harness.experiments.battery import friction_force
 from harness.motion import OFFSET, Sine
 from harness.report import FAILED, Section
 from harness.tables import write_csv
@@ -95,9 +98,13 @@ def run(args, out):
         sec.add(f"efficiency {label}", None, 100.0 * eta, "%")
     for label, reason in lost:
         sec.add(f"efficiency {label}", None, FAILED, "%", note=f"run FAILED: {reason}")
-    sec.note("Where the losses go: the gear train passes 0.98 x 0.95 x 0.87 = 81 % of the power that drives "
-             "the generator; the generator keeps R/(R + R_i) of the rest (98.4 % at 6.80 ohm, 96.5 % at 3.01 "
-             f"ohm); the Coulomb friction (T_cu {SPEHSA_DEFAULTS['T_cu']:g} N.m on the generator shaft, 27 N at "
+    sp = SPEHSA_DEFAULTS
+    etas = (sp["eta_pp"], sp["eta_ec"], sp["eta_mul"])
+    kept = ", ".join(f"{100 * R / (R + sp['R_i']):.1f} % at {R:.2f} ohm" for R in (sp["R_comp"], sp["R_ext"]))
+    sec.note(f"Where the losses go: the gear train passes {' x '.join(f'{e:g}' for e in etas)} = "
+             f"{100 * math.prod(etas):.0f} % of the power that drives "
+             f"the generator; the generator keeps R/(R + R_i) of the rest ({kept}); the Coulomb friction "
+             f"(T_cu {sp['T_cu']:g} N.m on the generator shaft, {friction_force(sp):.0f} N at "
              "the stroke) takes a "
              "share that shrinks as the stroke speed grows, so the efficiency rises with roughness and speed; "
              "the end stops (in E_mech, not in E_elec) lower it on rough roads and over the bump.")

@@ -22,8 +22,12 @@ acceleration of the sprung mass at its centre of gravity (bike ``a_body``).
 import numpy as np
 
 from fmu_src.road.params import DEFAULTS as ROAD_DEFAULTS
+from fmu_src.sp_ehsa import drivetrain
+from fmu_src.sp_ehsa.params import DEFAULTS as SPEHSA_DEFAULTS
+from fmu_src.vehicle.params import DEFAULTS as VEHICLE
 from harness import iso2631, options, plots, sweep, system
 from harness.errors import UserError
+from harness.experiments.battery import friction_force
 from harness.report import FAILED, Section
 from harness.tables import write_csv
 from harness.units import kmh_to_ms
@@ -81,7 +85,7 @@ def run(args, out):
     sec = Section(NAME, TITLE, f"python -m harness fig17 --speed {args.speed:g}",
                   f"systems/MotorcycleEhsa.ssp, road mode 2 (cleat 20 x 100 mm), {args.speed:g} km/h, "
                   f"window -{PRE:g}..+{POST:g} s about the front wheel's arrival, step {args.step * 1e3:g} ms; "
-                  "oil damper 782/1733 N.s/m at the shock")
+                  f"oil damper {VEHICLE['c_oil_comp']:g}/{VEHICLE['c_oil_ext']:g} N.s/m at the shock")
     units = {"peak": "m/s2", "rms": "m/s2", "rms_wk": "m/s2", "crest": "1", "vdv": "m/s1.75"}
     names = {"peak": "peak |a|", "rms": "RMS a", "rms_wk": "Wk-weighted RMS a (ISO 2631-1)",
              "crest": "crest factor (weighted)", "vdv": "VDV (Wk, ISO 2631-1 eq. 8)"}
@@ -97,10 +101,11 @@ def run(args, out):
         sec.add(f"{names[k]}, EHSA", None, me[k], units[k])
         sec.add(f"{names[k]}, oil damper", None, mo[k], units[k],
                 note=f"EHSA / oil = {me[k] / mo[k]:.3f}")
+    m_eq = drivetrain.m_eq(SPEHSA_DEFAULTS)   # kg at the shock; at the wheel / leverage^2
     sec.note("The paper shows the two signals without numbers ('the similarity of both signals'). Same "
              "damping coefficients in both runs, so the difference is what the SP-EHSA adds: its inerter "
-             "(eq. (4), 12.1 kg at the shock, 6.2 kg at the wheel), its Coulomb friction (27 N at the "
-             "stroke) and its belt compliance.")
+             f"(eq. (4), {m_eq:.1f} kg at the shock, {m_eq / VEHICLE['leverage_ratio'] ** 2:.1f} kg at the wheel), "
+             f"its Coulomb friction ({friction_force(SPEHSA_DEFAULTS):.0f} N at the stroke) and its belt compliance.")
     fig, ax = plots.figure(1, 2, size=(7.0, 3.0))
     for r, lab in ((ehsa, "EHSA"), (oil, "oil damper")):
         tt = r["t"] - r["t_front"]

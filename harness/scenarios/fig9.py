@@ -7,7 +7,8 @@ Paper III: sines of 2.5, 5, 7.5 and 10 mm at 0.5, 1, 2, 3 and 4 Hz on loads of 2
 friction"). The paper publishes no number of this matrix.
 
 Here every test runs on the FMU with the bench model of the prototype (calibrated
-generator, T_cu 0.0327 N.m, backlash 0.5 mm unless --backlash), in parallel processes.
+generator, the paper's T_cu, the synthetic prototype's backlash ``bench.BACKLASH``
+unless --backlash), in parallel processes.
 For each run: peak force, equivalent damping (energy: absorbed energy / int v^2, and
 regression: c in F = c v + F_c sign(v) + m a + F0 away from the reversals), mean
 electrical power. The regression damping is compared with eq. (5) for every load.
