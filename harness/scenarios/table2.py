@@ -20,10 +20,6 @@ flexible tyre also flattens the bump) and is reported beside the primary result,
 instead of it. Nothing is fitted to Table II.
 """
 
-import math
-
-import numpy as np
-
 from harness import options, plots, sweep, system
 from harness.errors import UserError
 from harness.experiments.bump import (BUMP_HEIGHT, BUMP_LENGTH, PAPER, SPEEDS, WHEEL_RADIUS, WINDOW,  # noqa: F401
@@ -54,6 +50,20 @@ def crossings(step=system.STEP, wheel_radius=WHEEL_RADIUS, jobs=None, record=Fal
     return {(t["variant"], t["speed"]): r for t, r in zip(tasks, res)}
 
 
+def _point_contact_note(r):
+    """What a point-contact crossing did: travel, stops, the rear tyre's flight, efficiency."""
+    return (f"point-contact tyres; stroke {r['x_min'] * 1e3:.1f}..{r['x_max'] * 1e3:.1f} mm "
+            f"({STROKE * 1e3:g} mm stroke), {r['stop_hits']} stop hits, rear tyre off {r['airborne_rear'] * 1e3:.0f} ms, "
+            f"efficiency {100 * r['E_window'] / r['E_mech_window']:.1f} %")
+
+
+def _rigid_wheel_note(r):
+    """What a rigid-wheel crossing did: the enveloped bump length, travel, stops, flight."""
+    return (f"bump_length {r['bump_length'] * 1e3:.0f} mm; stroke {r['x_min'] * 1e3:.1f}.."
+            f"{r['x_max'] * 1e3:.1f} mm, {r['stop_hits']} stop hits, "
+            f"rear tyre off {r['airborne_rear'] * 1e3:.0f} ms")
+
+
 def run(args, out):
     if not (0.0 < args.step <= 2e-3):
         raise UserError(f"--step {args.step!r} must be in (0, 0.002] s")
@@ -66,24 +76,14 @@ def run(args, out):
                   f"at {X_OBSTACLE:g} m), step {args.step * 1e3:g} ms, scheme {system.SCHEME}; 1 s window from the "
                   f"front wheel's arrival; variant: rigid wheel R_w = {args.wheel_radius:g} m (chord "
                   f"{chord * 1e3:.0f} mm)")
-    for paper, v in zip(PAPER, SPEEDS):
-        r = res[("point contact", v)]
-        if sweep.failed(r):
-            sec.add(f"{v:g} km/h: average power over 1 s", paper, FAILED, "W", note=f"run FAILED: {r.reason}")
-            continue
-        sec.add(f"{v:g} km/h: average power over 1 s", paper, r["P_avg"], "W",
-                note=f"point-contact tyres; stroke {r['x_min'] * 1e3:.1f}..{r['x_max'] * 1e3:.1f} mm "
-                     f"({STROKE * 1e3:g} mm stroke), {r['stop_hits']} stop hits, rear tyre off {r['airborne_rear'] * 1e3:.0f} ms, "
-                     f"efficiency {100 * r['E_window'] / r['E_mech_window']:.1f} %")
-    for paper, v in zip(PAPER, SPEEDS):
-        r = res[("rigid-wheel path", v)]
-        if sweep.failed(r):
-            sec.add(f"{v:g} km/h: rigid-wheel variant", paper, FAILED, "W", note=f"run FAILED: {r.reason}")
-            continue
-        sec.add(f"{v:g} km/h: rigid-wheel variant", paper, r["P_avg"], "W",
-                note=f"bump_length {r['bump_length'] * 1e3:.0f} mm; stroke {r['x_min'] * 1e3:.1f}.."
-                     f"{r['x_max'] * 1e3:.1f} mm, {r['stop_hits']} stop hits, "
-                     f"rear tyre off {r['airborne_rear'] * 1e3:.0f} ms")
+    for variant, what, note in (("point contact", "average power over 1 s", _point_contact_note),
+                                ("rigid-wheel path", "rigid-wheel variant", _rigid_wheel_note)):
+        for paper, v in zip(PAPER, SPEEDS):
+            r = res[(variant, v)]
+            if sweep.failed(r):
+                sec.add(f"{v:g} km/h: {what}", paper, FAILED, "W", note=f"run FAILED: {r.reason}")
+            else:
+                sec.add(f"{v:g} km/h: {what}", paper, r["P_avg"], "W", note=note(r))
     pc = [sweep.value(res[("point contact", v)], "P_avg") for v in SPEEDS]
     rw = [sweep.value(res[("rigid-wheel path", v)], "P_avg") for v in SPEEDS]
     sec.note("Growth with speed (15/10, 20/10 km/h): paper "
