@@ -6,6 +6,7 @@ signal group (``Port``), which costs about a quarter less per step.
 """
 
 import ctypes
+import re
 import tempfile
 import weakref
 from pathlib import Path
@@ -67,6 +68,27 @@ def unpacked(fmu_path):
 
 class FmiError(RuntimeError):
     """An FMU refused a call; the message carries what it logged."""
+
+
+#: how every FMU of the project words a state outside its physical envelope
+#: (fmu_src/fmi/envelope.py ``violation``; the native FMUs word it the same)
+_ENVELOPE = re.compile(r"(?P<variable>\S+) = (?P<value>\S+) (?:\S+ )?left its envelope \[(?P<range>[^\]]*)\]")
+
+
+class LeftEnvelope(FmiError):
+    """A step refused because the FMU's state left its physical envelope: the model
+    cannot ride what it was given (a result about the model's validity, not a fault of
+    the software). ``fmu``: the FMU file name; ``variable``, ``value``: what left;
+    ``t``: the communication point of the refused step [s]; ``reason``: the FMU's
+    own message from the variable on."""
+
+    def __init__(self, message, fmu, variable, value, t, reason):
+        super().__init__(message)
+        self.reason = reason
+        self.fmu = fmu
+        self.variable = variable
+        self.value = value
+        self.t = t
 
 
 class Port:
@@ -180,7 +202,12 @@ class Slave:
         try:
             self.fmu.fmi2DoStep(self.fmu.component, self.t, h, 1)
         except Exception as e:  # FMPy raises on any status above warning
-            raise FmiError(self._failure(f"doStep at t = {self.t:g} s", e)) from None
+            message = self._failure(f"doStep at t = {self.t:g} s", e)
+            m = _ENVELOPE.search(message)
+            if m:
+                raise LeftEnvelope(message, self.path.name, m["variable"], float(m["value"]), self.t,
+                                  message[m.start():]) from None
+            raise FmiError(message) from None
         self.t += h
 
     def free(self):

@@ -10,6 +10,10 @@ from harness.tables import markdown_table, write_csv
 
 #: ``ours`` of a row whose run failed (``harness.sweep.Failure``); its verdict is FAILED
 FAILED = "FAILED"
+#: ``ours`` of a row whose runs left the model's physical envelope (an FMU refused the
+#: state as beyond what it is written for): no number; the verdict is OUT where the
+#: paper has one, "-" where it has none
+OUTSIDE = "outside the model"
 
 
 class Row:
@@ -36,9 +40,12 @@ class Row:
 
     @property
     def verdict(self):
-        """"ok", "OUT", "FAILED" (no result: its run failed) or "-" (no tolerance stated)."""
+        """"ok", "OUT", "FAILED" (no result: its run failed) or "-" (no tolerance stated,
+        or no paper number for a row outside the model)."""
         if self.ours == FAILED:
             return FAILED
+        if self.ours == OUTSIDE:
+            return "-" if self.paper is None else "OUT"
         d, pct = self.deviation
         if self.tol is None or d is None:
             return "-"

@@ -205,3 +205,21 @@ def test_every_figure_of_the_paper_is_accounted_for(tmp_path):
     text = report.write_report([sec], tmp_path, 1.0, True, scenarios.WITHOUT_RESULTS).read_text()
     assert "Sections: Fig. 5." in text
     assert re.search(r"- Fig\. 18: energy-management circuit", text)
+
+
+def test_a_step_refused_for_leaving_the_envelope_is_told_apart_from_other_refusals():
+    """fmi_host raises LeftEnvelope (an FmiError) carrying the FMU, the variable, its
+    value and the time when an FMU refuses a step with its envelope message: 90 m/s
+    into the absorber at a 50 ms step asks for an end-stop force of MN."""
+    from harness.fmi_host import FmiError, LeftEnvelope, Slave
+    s = Slave(ROOT / "fmus" / "SpEhsa.fmu", "envelope")
+    try:
+        s.set({"x": 0.02, "v": 90.0})
+        with pytest.raises(LeftEnvelope) as info:
+            s.step(0.05)
+        e = info.value
+        assert isinstance(e, FmiError)
+        assert (e.fmu, e.variable, e.t) == ("SpEhsa.fmu", "F", 0.0)
+        assert e.value > 1e6 and e.reason.startswith(f"F = {e.value!r} N left its envelope [-1e+06, 1e+06] N")
+    finally:
+        s.free()

@@ -306,6 +306,40 @@ def test_table1_reports_failed_runs_by_name_keeps_the_rest_and_exits_1(tmp_path,
     assert "4 run(s) failed" in md
 
 
+def _outside_fake_cell(task):
+    """_fake_row, with E 100 km/h (a dash in the paper) leaving the model's envelope on
+    seed 2 and B 100 km/h (a paper cell) on seed 1."""
+    key = (task["road_class"], task["speed"], task["seed"])
+    if key in ((5, 100.0, 2), (2, 100.0, 1)):
+        assert task["outside_ok"], "table1 asks for envelope departures as results"
+        return {"road_class": key[0], "speed": key[1], "seed": key[2], "duration": 1.0, "step": task["step"],
+                "scheme": "jacobi", "t_outside": 39.8, "outside_variable": "pitch",
+                "outside": "Motorcycle4Dof.fmu: pitch = -1.0004 rad left its envelope [-1, 1] rad (a loop)"}
+    return _fake_row(task)
+
+
+def test_table1_reports_cells_outside_the_model_without_a_number_and_exits_0(tmp_path, monkeypatch, capsys):
+    """A run that leaves an FMU's envelope is the model's answer, not a failure: its cell
+    has no number ("outside the model"), verdict "-" under a paper dash and OUT under a
+    paper number, its other seeds are not averaged, and the command succeeds."""
+    from harness import cli
+    monkeypatch.setattr(table1, "run_cell", _outside_fake_cell)
+    monkeypatch.setattr(table1, "_plot", lambda out, stats: out / "table1.png")
+    code = cli.main(["table1", "--jobs", "1", "--out", str(tmp_path), "--duration", "1", "--seeds", "3",
+                     "--max-seeds", "3"])
+    assert code == 0
+    assert not [line for line in capsys.readouterr().err.splitlines() if line.startswith("harness:")]
+    md = (tmp_path / "table1.md").read_text()
+    assert "| E 100 km/h: mean power | - | outside the model | W | - | - | - |" in md
+    assert "| B 100 km/h: mean power | 78.58 | outside the model | W | - | - | OUT |" in md
+    assert "1 of 3 seeds left the model's envelope (seed 2 at t = 39.80 s: Motorcycle4Dof.fmu: pitch" in md
+    cells = {(r["class"], r["speed_kmh"]): r for r in csv.DictReader(open(tmp_path / "table1_cells.csv"))}
+    assert cells[("E", "100.0")]["outside_runs"] == "1" and cells[("E", "100.0")]["n"] == "0"
+    assert cells[("A", "20.0")]["outside_runs"] == "0" and cells[("A", "20.0")]["n"] == "3"
+    rows = list(csv.DictReader(open(tmp_path / "table1_runs.csv")))
+    assert len(rows) == 25 * 3 - 2, "runs outside the model are not among the measured runs"
+
+
 def test_table1_interrupted_then_resumed_is_bit_identical(tmp_path, monkeypatch):
     from harness import cli
     monkeypatch.setattr(table1, "_plot", lambda out, stats: out / "table1.png")

@@ -6,6 +6,7 @@ Table I (classes, speeds, and where it has a number)."""
 import numpy as np
 
 from harness import system
+from harness.fmi_host import LeftEnvelope
 from harness.units import kmh_to_ms
 
 CLASSES = "ABCDE"
@@ -33,7 +34,16 @@ def _wheelbase():
 def run_cell(task):
     """One random-road run. ``task``: road_class (1..8), speed [km/h], seed,
     duration [s], step [s]; optional scheme, bike (overrides), absorber (overrides),
-    record (True: return the time series too). Returns a dict of measures."""
+    record (True: return the time series too), outside_ok (True: a run whose state
+    leaves an FMU's physical envelope returns ``outside`` instead of raising). Returns a
+    dict of measures; with outside_ok, a run that left the envelope returns only its
+    inputs and ``outside`` (the FMU and its message), ``t_outside`` [s] and
+    ``outside_variable``.
+
+    Leaving the envelope is the model's answer "this is beyond what I can ride" (e.g.
+    the motorcycle pitching past 1 rad on class E at 100 km/h, where the linear
+    pitch-plane geometry no longer holds), not a fault: a scenario that tabulates a
+    grid reports it as such."""
     cls, speed, seed = int(task["road_class"]), float(task["speed"]), int(task["seed"])
     h, duration = float(task.get("step", system.STEP)), float(task["duration"])
     scheme = task.get("scheme", system.SCHEME)
@@ -48,12 +58,19 @@ def run_cell(task):
     names = ["absorber.E_elec", "absorber.E_mech", "absorber.P_elec", "bike.x_shock", "bike.F_tyre_rear"]
     if task.get("record"):
         names += ["road.z_front", "road.z_rear", "absorber.u_gen", "absorber.P_mech", "bike.a_body"]
-    with system.load(over, scheme=scheme) as sysm:
-        ab = sysm.slaves["absorber"]
-        sysm.run(t0, h, scheme=scheme)
-        e0, m0, hits0 = ab.get("E_elec"), ab.get("E_mech"), ab.get("stop_hits")
-        res = sysm.run(duration, h, record=names, scheme=scheme)
-        hits1 = ab.get("stop_hits")
+    try:
+        with system.load(over, scheme=scheme) as sysm:
+            ab = sysm.slaves["absorber"]
+            sysm.run(t0, h, scheme=scheme)
+            e0, m0, hits0 = ab.get("E_elec"), ab.get("E_mech"), ab.get("stop_hits")
+            res = sysm.run(duration, h, record=names, scheme=scheme)
+            hits1 = ab.get("stop_hits")
+    except LeftEnvelope as e:
+        if not task.get("outside_ok"):
+            raise
+        return {"road_class": cls, "speed": speed, "seed": seed, "duration": duration, "step": h,
+                "scheme": scheme, "outside": f"{e.fmu}: {e.reason}", "t_outside": e.t,
+                "outside_variable": e.variable}
     T = res["t"][-1] - res["t"][0] + h
     p = res["absorber.P_elec"]
     x = res["bike.x_shock"]
@@ -69,6 +86,11 @@ def run_cell(task):
     if task.get("record"):
         out["series"] = {k: v for k, v in res.items()}
     return out
+
+
+def outside(result):
+    """Whether a ``run_cell`` result is a run that left the model's envelope."""
+    return isinstance(result, dict) and "outside" in result
 
 
 def cells():

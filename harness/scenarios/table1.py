@@ -18,6 +18,14 @@ and the fade-in has settled:
 The cell value is the mean over seeds; a cell gets more seeds (up to ``--max-seeds``)
 until the relative SEM of both P_mean and P_rms is below ``--sem`` (2 %). Nothing is fitted to Table
 I: the FMUs run with their documented parameters.
+
+A run whose state leaves an FMU's physical envelope (on the roughest roads at speed
+the motorcycle pitches past the 1 rad its linear pitch-plane geometry is written for)
+is the model saying "beyond what I can ride": its cell is reported as "outside the
+model", with the seed, the time and the FMU's message, and no number (the seeds that
+stayed inside would bias the mean). Where the paper has a number, such a cell's verdict
+is OUT; where it has a dash, the verdict is "-". A run that fails for any other reason
+is FAILED (and the command exits 1).
 """
 
 import math
@@ -26,8 +34,9 @@ import numpy as np
 
 from harness import options, plots, sweep, system
 from harness.errors import UserError
-from harness.experiments.road import CLASSES, PAPER, SETTLE, SPEEDS, cells, run_cell, window_start  # noqa: F401
-from harness.report import FAILED, Section
+from harness.experiments.road import (CLASSES, PAPER, SETTLE, SPEEDS, cells, outside, run_cell,  # noqa: F401
+                                      window_start)
+from harness.report import FAILED, OUTSIDE, Section
 from harness.tables import write_csv
 
 NAME = "table1"
@@ -72,8 +81,9 @@ def sweep_cells(grid, duration, seeds, max_seeds, sem_target, step, jobs=None, s
                 progress=True):
     """Run every (class, speed) of ``grid`` with ``seeds`` seeds, then add seeds to the
     cells whose relative SEM of P_mean or P_rms is above ``sem_target`` % (at most
-    ``max_seeds``). A cell with a failed run (``sweep.Failure`` in its list) gets no
-    more seeds: it is reported as it stands, the failure marked.
+    ``max_seeds``). A cell with a failed run (``sweep.Failure`` in its list) or a run
+    that left the model's envelope (``road.outside``) gets no more seeds: it is
+    reported as it stands, the failure or the envelope marked.
     Returns {(class, speed): [result or Failure per seed]}."""
     runs = {(c, v): [] for c, v, *_ in grid}
     next_seed = {k: 1 for k in runs}
@@ -83,7 +93,7 @@ def sweep_cells(grid, duration, seeds, max_seeds, sem_target, step, jobs=None, s
         for k in runs:
             while next_seed[k] <= want[k]:
                 tasks.append({"road_class": CLASSES.index(k[0]) + 1, "speed": k[1], "seed": next_seed[k],
-                              "duration": duration, "step": step})
+                              "duration": duration, "step": step, "outside_ok": True})
                 next_seed[k] += 1
         if not tasks:
             return runs
@@ -91,7 +101,7 @@ def sweep_cells(grid, duration, seeds, max_seeds, sem_target, step, jobs=None, s
                                          progress=progress, label="Table I runs")):
             runs[(CLASSES[t["road_class"] - 1], t["speed"])].append(r)
         for k, rs in runs.items():
-            if any(sweep.failed(r) for r in rs):
+            if any(sweep.failed(r) or outside(r) for r in rs):
                 continue
             rel = 100.0 * max(sweep.relative_sem([r["P_mean"] for r in rs]),
                               sweep.relative_sem([r["P_rms"] for r in rs]))
@@ -103,7 +113,9 @@ def sweep_cells(grid, duration, seeds, max_seeds, sem_target, step, jobs=None, s
 
 def summarise(rs):
     """Cell statistics over its seeds (the failed ones left out; all NaN, n = 0, when
-    every run failed)."""
+    every run failed or any run left the model's envelope)."""
+    if any(outside(r) for r in rs):
+        rs = []
     rs = [r for r in rs if not sweep.failed(r)]
     if not rs:
         return {"n": 0, **{k: math.nan for k in ("P_mean", "sem_pct", "P_rms", "sem_rms_pct", "P_mech", "x_max",
@@ -142,9 +154,14 @@ def run(args, out):
         if lost:
             tag += (f"{len(lost)} of {len(runs[(c, v)])} runs FAILED (" + "; ".join(
                 f"seed {f.task['seed']}: {f.reason}" for f in lost) + "), left out; ")
+        left = [r for r in runs[(c, v)] if outside(r)]
+        if left:
+            tag += (f"{len(left)} of {len(runs[(c, v)])} seeds left the model's envelope (" + "; ".join(
+                f"seed {r['seed']} at t = {r['t_outside']:.2f} s: {r['outside']}" for r in left)
+                + "): outside what the model can ride, no number; ")
         if not s["n"]:
             for what in ("RMS power", "mean power"):
-                sec.add(f"{c} {v:g} km/h: {what}", paper, FAILED, "W", note=tag.rstrip("; "))
+                sec.add(f"{c} {v:g} km/h: {what}", paper, OUTSIDE if left else FAILED, "W", note=tag.rstrip("; "))
             continue
         sec.add(f"{c} {v:g} km/h: RMS power", paper, s["P_rms"], "W",
                 note=f"{tag}sqrt(mean P_elec^2); SEM {s['sem_rms_pct']:.1f} %")
@@ -159,7 +176,7 @@ def run(args, out):
 
 
 def _ratio_text(row):
-    return ", ".join(f"{b / a:.2f}" for a, b in zip(row, row[1:]))
+    return ", ".join("-" if not math.isfinite(b / a) else f"{b / a:.2f}" for a, b in zip(row, row[1:]))
 
 
 def _notes(sec, stats, duration):
@@ -188,10 +205,11 @@ def _write(out, runs, stats):
     keys = ["road_class", "speed", "seed", "duration", "step", "scheme", "P_mean", "P_rms", "P_mech",
             "x_max", "x_min", "stop_hits", "airborne"]
     write_csv(out / "table1_runs.csv", keys,
-              ([r[k] for k in keys] for rs in runs.values() for r in rs if not sweep.failed(r)))
+              ([r[k] for k in keys] for rs in runs.values() for r in rs if not (sweep.failed(r) or outside(r))))
     keys = ["n", "P_mean", "sem_pct", "P_rms", "sem_rms_pct", "P_mech", "x_max", "x_min", "hits_per_min", "airborne"]
-    write_csv(out / "table1_cells.csv", ["class", "speed_kmh", "paper_W"] + keys,
-              ([c, v, paper] + [stats[(c, v)][k] for k in keys] for c, v, paper in cells() if (c, v) in stats))
+    write_csv(out / "table1_cells.csv", ["class", "speed_kmh", "paper_W"] + keys + ["outside_runs"],
+              ([c, v, paper] + [stats[(c, v)][k] for k in keys] + [sum(map(outside, runs[(c, v)]))]
+               for c, v, paper in cells() if (c, v) in stats))
 
 
 def _plot(out, stats):
