@@ -10,7 +10,7 @@ import pytest
 from fmpy import read_model_description
 
 from fmu_src.battery import cell, controller, coupling, ocv
-from fmu_src.battery.circuit import Circuit, circuit_state_names
+from fmu_src.battery.circuit import Circuit
 from fmu_src.battery.params import DEFAULTS, TABLE
 from fmu_src.fmi.units import UNITS
 from harness import build
@@ -368,33 +368,6 @@ def test_fmu_matches_the_physics_bit_for_bit():
         ref.append((_bits(c.v), _bits(c.soc), _bits(c.E["in"]), int(not c.closed)))
     assert rows == ref
     assert rows[-1][-1] == 1, "this run goes through the cut-off"
-
-
-@pytest.mark.parametrize("serialize", [False, True], ids=["get/set", "serialized"])
-def test_fmu_state_round_trip_is_bit_identical(serialize):
-    """Saved before a cut-off (and, serialized, through a byte string and back), the
-    state replays the same 250 steps bit for bit through the cut-off."""
-    cur = [3.0 + 0.01 * k for k in range(150)] + [12.0 + 5.0 * math.sin(0.1 * k) for k in range(250)]
-    s = Slave(FMU, "state", params={"soc0": 0.995, "Q_nom": 0.1, "P_aux_nom": 20.0})
-    try:
-        _drive(s, cur[:150])
-        st = s.fmu.getFMUstate()
-        if serialize:
-            blob = s.fmu.serializeFMUstate(st)
-            s.fmu.freeFMUstate(st)
-            assert len(blob) > 0
-            st = s.fmu.deSerializeFMUstate(blob)
-        t_saved = s.t
-        first = _drive(s, cur[150:])
-        s.fmu.setFMUstate(st)
-        s.t = t_saved
-        second = _drive(s, cur[150:])
-        s.fmu.freeFMUstate(st)
-    finally:
-        s.free()
-    assert first == second
-    assert first[0][-1] == 0 and first[-1][-1] == 1, "the replay crosses the cut-off"
-    assert set(circuit_state_names()) >= {"v", "v1", "soc", "closed", "aux_on", "V_set", "E"}
 
 
 @pytest.mark.parametrize("bad, words", [

@@ -8,8 +8,10 @@ fmus/native/) keeps, one suite for all of them:
 - the GUID is stable: it is the content hash of what the FMU holds, and a rebuild from
   the sources gives the same (Python FMUs rebuilt here; native ones from their
   description and sources, the binaries apart, which do not enter it);
-- a saved state (get/set, and through serialize/deserialize) replays the same steps bit
-  for bit;
+- a saved state replays the same steps bit for bit, through a regime change (the
+  battery's cut-off, the absorber's end stop): restored into its own instance (get/set),
+  and serialized, into a second instance set up with other parameters (the bytes carry
+  the whole instance);
 - two instances stepped in turn give what each gives alone;
 - reset gives a fresh instance: the same run again, bit for bit;
 - a value outside a declared min/max (an input at doStep, a parameter at
@@ -76,6 +78,12 @@ PARAMS = {"SpEhsa": {"output_mode": 2, "backlash": 3e-4}}
 #: parameters of the second instance (another state for the same FMU)
 VARIANT_PARAMS = {"SpEhsa": {"load_mode": 1}, "Motorcycle4Dof": {"rear_damper": 1},
                   "BatteryCircuit": {"soc0": 0.3}, "RoadProfile": {"seed": 2, "speed": 90.0}}
+#: parameters of the state round trip's instance that put a regime change inside the
+#: replayed steps 200..700, and the integer output that counts it: the battery cut off
+#: at step 499 (nearly full, capacity scaled to 0.1 A.h), the absorber on its end stop
+#: at step 579 (a 30 mm stroke under the input sine's 32 mm peak)
+THROUGH = {"BatteryCircuit": ({"soc0": 0.98, "Q_nom": 0.1}, "cutoffs"),
+           "SpEhsa": (dict(PARAMS["SpEhsa"], stroke=0.03), "stop_hits")}
 
 
 # ------------------------------------------------------------------ a thin FMI 2 / 3 host
@@ -143,6 +151,14 @@ class Instance:
             else:
                 row.append(f.getInteger(vr)[0])
         return tuple(row)
+
+    def value(self, name):
+        """The current value of one Real or Integer variable."""
+        f, v = self.fmu, self.vars[name]
+        vr = [v.valueReference]
+        if v.type in ("Real", "Float64"):
+            return (f.getFloat64 if self.fmi3 else f.getReal)(vr)[0]
+        return (f.getInt32 if self.fmi3 else f.getInteger)(vr)[0]
 
     def step(self, h=H):
         if self.fmi3:
@@ -248,25 +264,44 @@ def test_guid_is_the_content_hash_and_a_rebuild_gives_the_same(fmu, tmp_path):
 @pytest.mark.parametrize("serialize", [False, True], ids=["get-set", "serialized"])
 @pytest.mark.parametrize("fmu", ALL, ids=IDS)
 def test_state_round_trip_replays_bit_for_bit(fmu, serialize):
-    s = Instance(fmu, "state")
+    """Saved at step 200, the state replays steps 200..700 (``THROUGH``: across a regime
+    change): set back into the same instance, or serialized and set into a second
+    instance that was initialised with other parameters and inputs."""
+    model = _model(fmu)
+    params, counter = THROUGH.get(model, (None, None))
+    s = Instance(fmu, "state", params=params)
+    other = None
     try:
         s.run(0, 200)
         state = s.get_state()
+        t = s.t
+        before = s.value(counter) if counter else None
+        first = s.run(200, 700)
+        after = s.value(counter) if counter else None
         if serialize:
             blob = s.serialize(state)
             s.free_state(state)
             assert len(blob) > 0
-            state = s.deserialize(blob)
-        t = s.t
-        first = s.run(200, 500)
-        s.set_state(state)
-        s.t = t
-        again = s.run(200, 500)
-        s.free_state(state)
+            other = Instance(fmu, "other", params=VARIANT_PARAMS[model], start=inputs(model, 0, variant=1))
+            other.run(0, 50, variant=1)
+            state = other.deserialize(blob)
+            other.set_state(state)
+            other.t = t
+            again = other.run(200, 700)
+            other.free_state(state)
+        else:
+            s.set_state(state)
+            s.t = t
+            again = s.run(200, 700)
+            s.free_state(state)
     finally:
         s.free()
+        if other is not None:
+            other.free()
     assert first == again
     assert first[0] != first[-1], "the outputs do not move: the replay proves nothing"
+    if counter:
+        assert after > before, f"{counter} did not change in the replayed steps: no regime was crossed"
 
 
 @pytest.mark.parametrize("fmu", ALL, ids=IDS)

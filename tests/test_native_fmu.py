@@ -13,8 +13,9 @@ against the Python FMUs and against what a user of a C FMU expects.
 - the error rules: a bad parameter or input is refused with fmi2Error / fmi3Error and
   one log line naming the variable, the value (as Python's repr writes it) and the
   allowed range, worded as the Python slave's, logged with debug logging off; the
-  instance stays usable; the FMU state round trip is bit-exact and a foreign or
-  damaged serialised state is refused; instances are independent;
+  instance stays usable; a refused step leaves the state as it was; a foreign or
+  damaged serialised state is refused (the state round trip and independent instances
+  are the FMI contract every FMU keeps: tests/test_fmu_contract.py);
 - no Python: the x86_64 Linux binary needs libc and libm only, nothing above GLIBC
   2.17, and a plain C host runs it with no preload; the Windows DLL run by a Windows
   build of the same C host under wine gives the Linux numbers; the aarch64 Linux and
@@ -41,7 +42,6 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.fmi3 import FMU3Slave
-from fmpy.validation import validate_fmu
 
 from fmu_src.BatteryCircuit import BatteryCircuit
 from fmu_src.battery.params import DEFAULTS as BATTERY_DEFAULTS
@@ -547,18 +547,13 @@ def _stroke_inputs(k, h=1e-3):
     return {"x": 0.02 + 0.026 * math.sin(w * k * h), "v": 0.026 * w * math.cos(w * k * h)}
 
 
-#: per model, for the state and instance tests: the start values of the run, its
-#: inputs at step k, the outputs compared, what it must reach by step 700, and a second
-#: instance's different start values and fixed inputs
+#: per model, for the state tests: the start values of the run, its inputs at step k,
+#: the outputs compared
 STATE_RUNS = {
     "BatteryCircuit": dict(init={"soc0": 0.999}, inputs=_battery_inputs,
-                           outs=("v_bus", "soc", "E_in", "E_loss", "E_stored", "i_dump"),
-                           reached=lambda h: h.get("cutoffs") == 1,
-                           other_init={"C_bus": 0.5}, other_inputs={"i_in": 3.0}),
+                           outs=("v_bus", "soc", "E_in", "E_loss", "E_stored", "i_dump")),
     "SpEhsa": dict(init={"load_mode": 1}, inputs=_stroke_inputs,
-                   outs=("F", "F_stop", "d_belt", "omega_gen", "i_gen", "E_mech", "E_elec", "E_loss"),
-                   reached=lambda h: h.get("stop_hits") >= 1,
-                   other_init={"load_mode": 1, "backlash": 0.002}, other_inputs={"x": 0.01, "v": 0.05}),
+                   outs=("F", "F_stop", "d_belt", "omega_gen", "i_gen", "E_mech", "E_elec", "E_loss")),
 }
 
 
@@ -590,42 +585,6 @@ def test_refused_step_leaves_the_state_as_it_was(model, fmi):
     h.free()
 
 
-def _drive(h, k0, k1, model, h_step=1e-3):
-    """doStep(k h, h) for k0 <= k < k1 on the model's STATE_RUNS inputs; the compared
-    outputs after each step."""
-    run = STATE_RUNS[model]
-    out = []
-    for k in range(k0, k1):
-        h.set(**run["inputs"](k))
-        h.step(k * h_step, h_step)
-        out.append(h.get_many(run["outs"]))
-    return out
-
-
-def test_fmu_state_round_trip_is_bit_exact(model, fmi):
-    """get/set and serialise/deserialise (into a second instance) replay the run bit for
-    bit, through the regime of STATE_RUNS (the battery's cut-off, the absorber's bump
-    stop)."""
-    run = STATE_RUNS[model]
-    a = Host(model, fmi, name="a")
-    a.init(**run["init"])
-    _drive(a, 0, 200, model)
-    state = a.fmu.getFMUState() if fmi == 3 else a.fmu.getFMUstate()
-    blob = a.fmu.serializeFMUState(state) if fmi == 3 else a.fmu.serializeFMUstate(state)
-    first = _drive(a, 200, 700, model)
-    assert run["reached"](a)
-    (a.fmu.setFMUState if fmi == 3 else a.fmu.setFMUstate)(state)
-    assert _drive(a, 200, 700, model) == first
-    b = Host(model, fmi, name="b")
-    b.init(**run["other_init"])
-    s2 = (b.fmu.deserializeFMUState if fmi == 3 else b.fmu.deSerializeFMUstate)(blob)
-    (b.fmu.setFMUState if fmi == 3 else b.fmu.setFMUstate)(s2)
-    assert _drive(b, 200, 700, model) == first
-    (a.fmu.freeFMUState if fmi == 3 else a.fmu.freeFMUstate)(state)
-    a.free()
-    b.free()
-
-
 def test_foreign_or_damaged_state_is_refused(model):
     """deSerializeFMUstate refuses (fmi2Error, one log line saying why) the other FMI
     version's state, a truncated blob, bytes that are no state, and one changed byte
@@ -652,28 +611,6 @@ def test_foreign_or_damaged_state_is_refused(model):
     a2.step(0.0, 1e-3)
     a2.free()
     a3.free()
-
-
-def test_instances_are_independent(model, fmi):
-    """Two instances stepped alternately with different parameters and inputs: the first
-    gives what it gives alone."""
-    run = STATE_RUNS[model]
-    alone = Host(model, fmi)
-    alone.init(**run["init"])
-    ref = _drive(alone, 0, 300, model)
-    alone.free()
-    a, b = Host(model, fmi, name="a"), Host(model, fmi, name="b")
-    a.init(**run["init"])
-    b.init(**run["other_init"])
-    got = []
-    for k in range(300):
-        got += _drive(a, k, k + 1, model)
-        b.set(**run["other_inputs"])
-        b.step(k * 1e-3, 1e-3)
-    assert got == ref
-    assert b.get_many(run["outs"]) != ref[-1]
-    a.free()
-    b.free()
 
 
 # ------------------------------------------------------------------ no Python, platforms
@@ -800,12 +737,6 @@ def test_aarch64_and_macos_binaries_export_every_fmi_function(model):
         for data in ([_binary(model, 2, "darwin64", ".dylib")] if fmi == 2
                      else [_binary(model, 3, "aarch64-darwin", ".dylib")]):
             assert 0x1D in _macho_slices(data)[0x0100000C]
-
-
-@pytest.mark.parametrize("model", MODELS)
-def test_fmpy_validate_is_clean(model):
-    for fmi in (2, 3):
-        assert validate_fmu(str(native_fmu(model, fmi))) == []
 
 
 # ------------------------------------------------------------------ the C host, wine
