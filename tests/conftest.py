@@ -1,10 +1,12 @@
-"""Shared fixtures: the committed FMUs and a sine driver over the pure physics."""
+"""Shared fixtures: the committed FMUs, a sine driver over the pure physics, and the
+loop that steps an FMU through sampled inputs."""
 
 import math
 import os
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from fmu_src.sp_ehsa.absorber import Absorber
@@ -19,6 +21,21 @@ def spehsa_fmu():
     path = FMUS / "SpEhsa.fmu"
     assert path.exists(), "fmus/SpEhsa.fmu is missing: run `python -m harness build`"
     return path
+
+
+def step_through(slave, inputs, outputs, h):
+    """Step a ``harness.fmi_host.Slave`` once per sample of ``inputs`` ({input: values},
+    all as long), each sample set before its step of h [s]. Returns {output: array of
+    its value after each step}."""
+    names = list(inputs)
+    columns = [inputs[n] for n in names]
+    inp, out = slave.port(names), slave.port(list(outputs))
+    rows = np.empty((len(columns[0]), len(outputs)))
+    for k in range(len(rows)):
+        inp.set(tuple(c[k] for c in columns))
+        slave.step(h)
+        rows[k] = out.get()
+    return {n: rows[:, j] for j, n in enumerate(outputs)}
 
 
 def run_sine(params, amp=0.01, freq=1.0, offset=0.02, t_end=3.0, h=1e-3, R_load=5.0, v_bus=12.0,

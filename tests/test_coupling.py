@@ -13,11 +13,12 @@ import numpy as np
 import pytest
 
 from harness.fmi_host import Slave
+from harness.units import kmh_to_ms
 from reference_spehsa import D, EEL, N_BLOCK, U, Reference
 
 M_S, M_U, K_T, K_S = 100.0, 15.0, 170e3, 25e3
 X_STATIC = 0.013
-SPEED = 40.0 / 3.6
+SPEED = kmh_to_ms(40.0)
 T_END = 6.0
 
 

@@ -19,6 +19,9 @@ import numpy as np
 import pytest
 
 from harness.fmi_host import Slave
+from harness.motion import chord_velocity
+
+from conftest import step_through
 
 H = 1e-3
 G = 13.5 / 0.020
@@ -29,21 +32,15 @@ C_C = 500.0
 def sine_chord(amp, freq, n, offset=0.02, phase=0.0, h=H):
     t = np.arange(n + 1) * h
     x = offset + amp * np.sin(2 * np.pi * freq * t + phase)
-    return x[:-1], np.diff(x) / h
+    return x[:-1], chord_velocity(x, h)
 
 
 def run(fmu, x, v, params, inputs, outputs, name="books"):
     s = Slave(fmu, name, params=params, start_values=dict({"x": x[0], "v": v[0]}, **inputs))
     try:
-        inp, out = s.port(["x", "v"]), s.port(list(outputs))
-        rows = np.empty((len(x), len(outputs)))
-        for k in range(len(x)):
-            inp.set((x[k], v[k]))
-            s.step(H)
-            rows[k] = out.get()
+        return step_through(s, {"x": x, "v": v}, outputs, H)
     finally:
         s.free()
-    return {n: rows[:, j] for j, n in enumerate(outputs)}
 
 
 # ------------------------------------------------------------------ SpEhsa
@@ -174,7 +171,7 @@ def test_passive_at_every_step_in_every_load_mode(spehsa_fmu, mode, inputs, extr
     n = 800
     t = np.arange(n + 1) * H
     x_t = 0.02 + 0.023 * np.sin(2 * np.pi * 2.5 * t) * np.minimum(t / 0.2, 1.0) ** 2
-    x, v = x_t[:-1], np.diff(x_t) / H
+    x, v = x_t[:-1], chord_velocity(x_t, H)
     params = dict({"load_mode": mode}, **extra)
     r = run(spehsa_fmu, x, v, params, inputs, ("E_mech", "E_elec", "E_loss", "E_gear", "E_fric", "E_copper"),
             name="passive")
@@ -194,15 +191,9 @@ def battery_run(fmu, currents, params, h=H):
     s = Slave(fmu, "battery_books", params=params, start_values={"i_in": 0.0})
     try:
         first = dict(zip(BATTERY_OUTS, s.port(BATTERY_OUTS).get()))
-        inp, out = s.port(["i_in"]), s.port(BATTERY_OUTS)
-        rows = np.empty((len(currents), len(BATTERY_OUTS)))
-        for k, i in enumerate(currents):
-            inp.set((i,))
-            s.step(h)
-            rows[k] = out.get()
+        r = step_through(s, {"i_in": currents}, BATTERY_OUTS, h)
     finally:
         s.free()
-    r = {n: rows[:, j] for j, n in enumerate(BATTERY_OUTS)}
     return first, r
 
 

@@ -140,13 +140,11 @@ def test_prescribed_inputs_match_the_bench_driver_and_every_decimates():
     step (same chord velocities, same FMU calls): identical forces; every=4 keeps
     every fourth step of the same run."""
     from harness import drive
-    from harness.motion import Sine
+    from harness.motion import Sine, chord_hold
     motion = Sine(0.01, 2.0, 0.02)
     h, t_end = 1e-3, 0.4
     ref = drive.drive(motion, t_end, h, params={"R_load": 6.0}, outputs=("F", "E_elec"))
-    t = np.arange(int(round(t_end / h)) + 1) * h
-    x = motion(t)
-    v = np.diff(x) / h
+    _t, x, v = chord_hold(motion, t_end, h)
     runs = {}
     for every in (1, 4):
         with System() as s:

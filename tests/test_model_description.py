@@ -16,6 +16,7 @@ from fmpy.validation import validate_fmu
 from harness import build, system
 from harness import model_description as md
 from harness.fmi_host import Slave
+from harness.motion import chord_velocity
 
 MODELS = tuple(build.MODELS)
 FMU = {m: build.FMUS / f"{m}.fmu" for m in MODELS}
@@ -263,7 +264,7 @@ def test_switches_are_integers_with_their_range_in_fmi2_and_enumerations_in_fmi3
 def _sine(n=60, h=1e-3):
     t = np.arange(n + 1) * h
     x = 0.02 + 0.01 * np.sin(2 * np.pi * 3.0 * t)
-    v = np.append(np.diff(x) / h, 0.0)
+    v = np.append(chord_velocity(x, h), 0.0)
     sig = np.zeros(n + 1, dtype=[("time", float), ("x", float), ("v", float), ("R_load", float), ("v_bus", float)])
     sig["time"], sig["x"], sig["v"], sig["R_load"], sig["v_bus"] = t, x, v, 5.0, 12.0
     return sig

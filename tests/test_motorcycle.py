@@ -12,6 +12,7 @@ from fmu_src.vehicle.model import Motorcycle
 from fmu_src.vehicle.params import DEFAULTS
 from harness.build import FMUS, package_name
 from harness.fmi_host import FmiError, Slave
+from harness.units import kmh_to_ms
 
 FMU = FMUS / "Motorcycle4Dof.fmu"
 INPUTS = ("z_road_front", "z_road_rear", "dz_road_front", "dz_road_rear", "F_shock")
@@ -275,7 +276,7 @@ def test_energy_balance_bump_with_contact_loss_and_stops():
     """75 mm bump at 20 km/h: tyres leave the road, the fork and shock hit their stops;
     the road's work and F_shock's work equal the stored energy change plus losses."""
     h, n = 1e-3, 2500
-    zf, zr = road_samples(bump(), 20 / 3.6, h, n)
+    zf, zr = road_samples(bump(), kmh_to_ms(20.0), h, n)
     res = run_fmu(zf, zr, h, shock=ehsa_like)
     scale = np.max(np.abs(res["W_road"]))
     assert scale > 100.0
@@ -310,7 +311,7 @@ def test_contact_loss():
     tyre's deflection returns to zero."""
     h, n = 5e-4, 1600
     step_down = lambda x: np.where(x > 0.0, -0.100, 0.0) * np.clip(x / 0.05, 0, 1)
-    zf, zr = road_samples(step_down, 30 / 3.6, h, n)
+    zf, zr = road_samples(step_down, kmh_to_ms(30.0), h, n)
     p = params(c_tyre_front=0.0, c_tyre_rear=0.0)
     res = run_fmu(zf, zr, h, params=p, integers=("contact_front", "contact_rear"))
     for end in ("front", "rear"):
@@ -348,7 +349,7 @@ def test_step_size_convergence_and_reference():
     """Bump crossing with the oil damper: the stepped solution converges with the step
     (second order, from the first-order hold of the road), and at 1 ms equals a scipy
     reference of the independent model on the same held road to 1e-7 m."""
-    speed, T = 15 / 3.6, 1.2
+    speed, T = kmh_to_ms(15.0), 1.2
     p = params(rear_damper=1)
     hs = (4e-3, 2e-3, 1e-3, 5e-4, 1.25e-4)
     xs = {}
@@ -388,7 +389,7 @@ def test_oil_damper_mode():
     """rear_damper 1: F_shock is ignored, the oil force is c_comp v or c_ext v, and the
     result matches the F_shock mode driven by the same damper from the host (explicit
     coupling, converging as h falls)."""
-    speed, T, h = 15 / 3.6, 1.0, 2.5e-4
+    speed, T, h = kmh_to_ms(15.0), 1.0, 2.5e-4
     n = int(round(T / h))
     zf, zr = road_samples(bump(), speed, h, n)
     oil = run_fmu(zf, zr, h, params={"rear_damper": 1})
@@ -507,7 +508,7 @@ def test_outputs_read_late_equal_outputs_read_every_step():
     """s, a_body and P are worked out from the state on first read after a step: reading
     them every step or only now and then gives the same values, bit for bit."""
     h, n = 1e-3, 1500
-    zf, zr = road_samples(bump(), 20 / 3.6, h, n)
+    zf, zr = road_samples(bump(), kmh_to_ms(20.0), h, n)
     every, late = Motorcycle(params()), Motorcycle(params())
     for k in range(n):
         args = (zf[k], zr[k], (zf[k + 1] - zf[k]) / h, (zr[k + 1] - zr[k]) / h)

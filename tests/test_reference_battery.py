@@ -22,6 +22,8 @@ import pytest
 
 from harness.build import FMUS
 from harness.fmi_host import Slave
+
+from conftest import step_through
 from reference_battery import DEFAULTS, BatteryReference
 
 FMU = FMUS / "BatteryCircuit.fmu"
@@ -70,15 +72,9 @@ def run_fmu(case, **over):
     p, cur = CASES[case]
     s = Slave(FMU, "battery_reference", params=dict(p, **over), start_values={"i_in": 0.0})
     try:
-        inp, out = s.port(["i_in"]), s.port(OUTPUTS)
-        rows = np.empty((len(cur), len(OUTPUTS)))
-        for k, i in enumerate(cur):
-            inp.set((i,))
-            s.step(H)
-            rows[k] = out.get()
+        return step_through(s, {"i_in": cur}, OUTPUTS, H)
     finally:
         s.free()
-    return {n: rows[:, j] for j, n in enumerate(OUTPUTS)}
 
 
 def deviations(a, ref):

@@ -15,6 +15,7 @@ from fmu_src.road.params import BY_NAME, DEFAULTS, TABLE
 from fmu_src.road.profile import Road
 from harness.build import FMUS
 from harness.fmi_host import FmiError, Slave
+from harness.units import kmh_to_ms
 
 FMU = FMUS / "RoadProfile.fmu"
 OUTPUTS = ("z_front", "z_rear", "dz_front", "dz_rear", "s")
@@ -286,7 +287,7 @@ def test_bump_in_time_at_paper_speeds():
     """At 10/15/20 km/h the front wheel crosses 300 mm in 108/72/54 ms, then the rear
     wheel wheelbase/V later; the peak is 75 mm and dz = slope x V."""
     for kmh in (10.0, 15.0, 20.0):
-        V = kmh / 3.6
+        V = kmh_to_ms(kmh)
         r = Road(params(mode=1, speed=kmh))
         t = np.arange(0.0, 2.5, 1e-4)
         zf = []

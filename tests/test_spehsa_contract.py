@@ -14,6 +14,9 @@ import numpy as np
 import pytest
 
 from harness.fmi_host import FmiError, Slave
+from harness.motion import chord_hold
+
+from conftest import step_through
 from reference_spehsa import Reference
 
 G = 1.0 * 13.5 / 0.020
@@ -56,29 +59,16 @@ def drive(fmu, xs, vs, params=None, inputs=None, outputs=("F",), name="contract"
     start.update(inputs or {})
     s = Slave(fmu, name, params=params, start_values=start)
     try:
-        ports = {}
-        if xs[0] is not None:
-            ports["x"] = s.port(["x"])
-        if vs[0] is not None:
-            ports["v"] = s.port(["v"])
-        out = s.port(list(outputs))
-        rows = np.empty((len(xs), len(outputs)))
-        for k in range(len(xs)):
-            if "x" in ports:
-                ports["x"].set((xs[k],))
-            if "v" in ports:
-                ports["v"].set((vs[k],))
-            s.step(h)
-            rows[k] = out.get()
+        return step_through(s, {n: col for n, col in (("x", xs), ("v", vs)) if col[0] is not None}, outputs, h)
     finally:
         s.free()
-    return {n: rows[:, j] for j, n in enumerate(outputs)}
 
 
 def chord(x_of_t, n, h=H):
-    t = np.arange(n + 1) * h
-    x = x_of_t(t)
-    return x[:-1], np.diff(x) / h
+    """x at the first n communication points and the chord slope of each step (the
+    harness's stroke hold, ``harness.motion.chord_hold``)."""
+    _t, x, v = chord_hold(x_of_t, n * h, h)
+    return x[:-1], v
 
 
 # ------------------------------------------------------------------ calculated parameters
