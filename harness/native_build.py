@@ -81,6 +81,9 @@ LOG_CATEGORIES = (("logEvents", "events of the physics (debug logging)"),
                   ("logStatusError", "errors: refused inputs, parameters and calls (always logged)"))
 
 _GLUE = ("include/model.h", "src/instance.h", "src/instance.c")
+#: source directories under native/ compiled into every model (what the physics and
+#: the model glue of all models share: util/textlog, the texts of a step)
+SHARED = ("util",)
 
 
 def slave_class(model):
@@ -209,7 +212,7 @@ def _sources(model, fmi):
     out = {p: (NATIVE / p).read_bytes() for p in _GLUE}
     out[f"src/fmi{fmi}Functions.c"] = (NATIVE / f"src/fmi{fmi}Functions.c").read_bytes()
     write_tables(model)
-    for sub in _SPECS[model][0]:
+    for sub in SHARED + _SPECS[model][0]:
         for f in sorted((NATIVE / sub).iterdir()):
             if f.suffix in (".c", ".h"):
                 out[f"{sub}/{f.name}"] = f.read_bytes()
@@ -222,7 +225,7 @@ def _c_files(model, fmi, srcs):
 
 
 def _include_dirs(model):
-    return ["include", "src"] + list(_SPECS[model][0])
+    return ["include", "src"] + list(SHARED) + list(_SPECS[model][0])
 
 
 def build_description(model, fmi, srcs):

@@ -26,7 +26,8 @@ from conftest import ROOT
 from native_compilers import compiler_fixtures
 
 SRC = ROOT / "native" / "battery"
-SOURCES = ("circuit.c", "cell.c", "controller.c", "ocv.c", "coupling.c")
+UTIL = ROOT / "native" / "util"
+SOURCES = [SRC / f for f in ("circuit.c", "cell.c", "controller.c", "ocv.c", "coupling.c")] + [UTIL / "textlog.c"]
 FLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Wpedantic", "-Werror",
          "-fPIC", "-shared"]
 
@@ -83,7 +84,7 @@ def build(cc, d):
     """Compile native/battery and the probe with ``cc`` into d; the loaded library."""
     (d / "probe.c").write_text(_probe_source())
     so = d / "libbattery.so"
-    r = subprocess.run(cc + FLAGS + [f"-I{SRC}", "-o", str(so)] + [str(SRC / f) for f in SOURCES]
+    r = subprocess.run(cc + FLAGS + [f"-I{SRC}", f"-I{UTIL}", "-o", str(so)] + [str(f) for f in SOURCES]
                        + [str(d / "probe.c"), "-lm"], capture_output=True, text=True)
     assert r.returncode == 0, f"{' '.join(cc)} failed:\n{r.stderr}"
     L = ctypes.CDLL(str(so))

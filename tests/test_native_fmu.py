@@ -25,6 +25,7 @@ against the Python FMUs and against what a user of a C FMU expects.
 """
 
 import atexit
+import json
 import math
 import os
 import re
@@ -92,8 +93,8 @@ def test_model_glue_compiles_against_the_physics_api(model, tmp_path):
     (tmp_path / "guid.h").write_text('#define MODEL_GUID "{x}"\n')
     for f in ("model.c", "variables.c"):
         subprocess.run(["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-c",
-                        f"-I{tmp_path}", f"-I{ROOT / 'native' / 'include'}", f"-I{ROOT / 'native' / 'src'}",
-                        *[f"-I{ROOT / 'native' / d}" for d in dirs], str(ROOT / "native" / dirs[0] / f),
+                        f"-I{tmp_path}", *[f"-I{ROOT / 'native' / d}" for d in native_build._include_dirs(model)],
+                        str(ROOT / "native" / dirs[0] / f),
                         "-o", str(tmp_path / f"{f}.o")], check=True)
 
 
@@ -349,6 +350,12 @@ class Host:
             else:
                 (self.fmu.setInteger if self.fmi == 2 else self.fmu.setInt32)(vr, [x])
 
+    def set_all(self, names, values):
+        """One setReal / setFloat64 call of every (name or value reference, value): the
+        all-or-nothing set of several variables."""
+        vrs = [self.vr[n] if isinstance(n, str) else n for n in names]
+        (self.fmu.setReal if self.fmi == 2 else self.fmu.setFloat64)(vrs, list(values))
+
     def get(self, name):
         vr = [self.vr[name]]
         kind = self.kind[name]
@@ -441,9 +448,10 @@ REFUSALS = {
     "communication point skips": _step_with([(0.0, 1e-3, {}), (2e-3, 1e-3, {})]),
     "communication point goes back": _step_with([(0.0, 1e-3, {}), (1e-3, 1e-3, {}), (1e-3 - 1e-4, 1e-3, {})]),
     "too many substeps": _step_with([(0.0, 100_001 * 5e-4, {})]),
-    # a full battery (charge path open) and a dump of 1 kOhm: 1 kA charges 0.1 mF to 10 kV
-    "state leaves its envelope": _step_with([(0.0, 1e-3, {"i_in": 1000.0})], soc0=1.0, C_bus=1e-4,
-                                            R_slope=998.0, R_dump=999.0),
+    # a full battery (charge path open) and a dump of 100 Ohm (the smallest C_bus, the
+    # largest R_slope the table allows): 1 kA charges 1 mF past 1 kV within the step
+    "state leaves its envelope": _step_with([(0.0, 1e-3, {"i_in": 1000.0})], soc0=1.0, C_bus=1e-3,
+                                            R_slope=99.0, R_dump=100.0),
     "doStep before initialisation": lambda h: h.step(0.0, 1e-3),
     "an output set": _after_init(lambda h: h.set(v_bus=1.0)),
     "a calculated parameter set": _after_init(lambda h: h.set(tau_bus=1.0)),
@@ -535,6 +543,179 @@ def test_values_are_written_as_python_repr(value):
 def test_wrong_guid_gives_no_instance(fmi):
     with pytest.raises(Exception):
         Host("BatteryCircuit", fmi, guid="{00000000-0000-0000-0000-000000000001}")
+
+
+# ------------------------------------------------------------------ the newest rules
+
+#: per model: the inputs of the first step, an input, a fixed parameter and an output
+#: (the names the all-or-nothing sets below mix), and the outputs compared
+SET_RUNS = {
+    "BatteryCircuit": dict(inputs={"i_in": 5.0}, input=("i_in", 7.5), parameter=("C_bus", 0.2),
+                           output=("v_bus", 1.0), outs=("v_bus", "soc", "E_in", "E_loss", "E_stored")),
+    "SpEhsa": dict(inputs={"x": 0.02, "v": 0.05}, input=("x", 0.031), parameter=("stroke", 0.05),
+                   output=("F", 1.0), outs=("F", "E_mech", "E_elec", "omega_gen", "d_belt")),
+}
+
+
+def _refused_set(path, fmi, model, case, logging_on):
+    """Initialise, step once, then one set call of an input and a variable that cannot
+    be set (case: "parameter", "output", or "unknown": value reference 10000), then a
+    second step with the input as it was; (status of the set, errors, the input after
+    the set, the outputs after the second step)."""
+    run = SET_RUNS[model]
+    h = Host(model, fmi, logging_on=logging_on, path=path)
+    h.init()
+    h.set(**run["inputs"])
+    h.step(0.0, 1e-3)
+    name, value = run["input"]
+    other = (10_000, 1.0) if case == "unknown" else run[case]
+    status = None
+    try:
+        h.set_all([name, other[0]], [value, other[1]])
+    except FMICallException as e:
+        status = e.status
+    held = h.get(name)
+    h.step(1e-3, 1e-3)
+    outs = h.get_many(run["outs"])
+    errors = h.messages(3)
+    h.free()
+    return status, errors, held, outs
+
+
+@pytest.mark.parametrize("case", ["parameter", "output", "unknown"])
+def test_a_refused_set_changes_nothing(model, case):
+    """setReal / setFloat64 of (an input, then a fixed parameter / an output / an unknown
+    value reference) in one call is refused whole: Error (Python: Fatal) with the Python
+    FMU's message word for word, and the input keeps the value it had, so the next step
+    gives the Python FMU's numbers to the last bit (every value is checked before any is
+    stored: PhysicsSlave._set_all)."""
+    py_status, py_errors, py_held, py_outs = _refused_set(FMUS / f"{model}.fmu", 2, model, case, True)
+    assert py_status == 4 and len(py_errors) == 1, (py_status, py_errors)
+    assert py_held == SET_RUNS[model]["inputs"][SET_RUNS[model]["input"][0]]
+    for fmi in (2, 3):
+        status, errors, held, outs = _refused_set(None, fmi, model, case, False)
+        assert status == 3, (fmi, status)
+        assert errors == py_errors, fmi
+        assert held == py_held and outs == py_outs, fmi
+
+
+def test_a_non_finite_start_time_is_refused(model):
+    """setupExperiment (FMI 2.0) / enterInitializationMode (FMI 3.0, which carries the
+    start time) with a NaN or infinite start time: Error with the Python FMU's message
+    (FMI 3.0: the same words under its call's name); the instance is unchanged, so a
+    finite start time then initialises and steps it as a fresh one."""
+    for t0 in (float("nan"), float("inf"), float("-inf")):
+        py = Host(model, 2, logging_on=True, path=FMUS / f"{model}.fmu")
+        with pytest.raises(FMICallException) as e:
+            py.fmu.setupExperiment(startTime=t0)
+        assert _status(e) == 4
+        py_errors = py.messages(3)
+        py.free()
+        assert py_errors == [f"setupExperiment: start time = {t0!r} s refused: must be finite"]
+        for fmi in (2, 3):
+            h = Host(model, fmi)
+            with pytest.raises(FMICallException) as e:
+                if fmi == 2:
+                    h.fmu.setupExperiment(startTime=t0)
+                else:
+                    h.fmu.enterInitializationMode(startTime=t0)
+            assert _status(e) == 3
+            want = py_errors if fmi == 2 else [m.replace("setupExperiment", "enterInitializationMode")
+                                               for m in py_errors]
+            assert h.messages() == want, fmi
+            h.init(**STATE_RUNS[model]["init"])
+            fresh = Host(model, fmi)
+            fresh.init(**STATE_RUNS[model]["init"])
+            assert _drive(h, 0, 5, model) == _drive(fresh, 0, 5, model)
+            h.free()
+            fresh.free()
+
+
+def _blob(h):
+    if h.fmi == 2:
+        return bytes(h.fmu.serializeFMUstate(h.fmu.getFMUstate()))
+    return bytes(h.fmu.serializeFMUState(h.fmu.getFMUState()))
+
+
+def _restore_blob(h, blob):
+    if h.fmi == 2:
+        h.fmu.setFMUstate(h.fmu.deSerializeFMUstate(blob))
+    else:
+        h.fmu.setFMUState(h.fmu.deserializeFMUState(blob))
+
+
+def test_a_state_blob_without_guid_is_refused(model, fmi):
+    """A blob whose GUID field is empty (checksum intact) is refused with the Python
+    FMU's reason for a state without a guid, word for word; the instance steps on."""
+    py = Host(model, 2, logging_on=True, path=FMUS / f"{model}.fmu")
+    py.init()
+    state = json.loads(_blob(py).rstrip(b"\0").decode())
+    del state["guid"]
+    with pytest.raises(FMICallException):
+        _restore_blob(py, json.dumps(state).encode())
+    py_errors = py.messages(3)
+    py.free()
+    assert len(py_errors) == 1 and "carries no guid" in py_errors[0], py_errors
+    h = Host(model, fmi)
+    h.init()
+    blob = _blob(h)
+    k = blob.index(h.md.guid.encode())
+    with pytest.raises(FMICallException) as e:
+        _restore_blob(h, blob[:k] + b"\0" * len(h.md.guid) + blob[k + len(h.md.guid):])
+    assert _status(e) == 3
+    assert h.messages() == [py_errors[0].replace("setFMUstate refused", "deSerializeFMUstate refused")]
+    assert _blob(h) == blob
+    h.set(**STATE_RUNS[model]["inputs"](0))
+    h.step(0.0, 1e-3)
+    h.free()
+
+
+#: per model: a step the physics takes and the envelope check then refuses (so the
+#: physics has filled its update cache on the way): the init, the inputs of good steps,
+#: the inputs and the length of the refused one
+REFUSED_BY_ENVELOPE = {
+    # a 5e-324 s step: F = nan, refused by the envelope (found by the fuzzing)
+    "SpEhsa": (dict(), {"x": 0.02, "v": 0.05}, {"x": 0.02, "v": 0.5}, 5e-324),
+    # 1 kA into a full battery through a 100 Ohm dump: 1 kV on 1 mF within the step
+    "BatteryCircuit": (dict(soc0=1.0, C_bus=1e-3, R_slope=99.0, R_dump=100.0), {"i_in": 0.5},
+                       {"i_in": 1000.0}, 1e-3),
+}
+
+
+def _good_steps(h, inputs, k0, k1, model):
+    out = []
+    for k in range(k0, k1):
+        h.set(**inputs)
+        h.step(k * 1e-3, 1e-3)
+        out.append(h.get_many(STATE_RUNS[model]["outs"]))
+    return out
+
+
+def test_a_refused_step_leaves_the_serialized_state_bit_exact(model, fmi):
+    """A step the physics takes and the envelope refuses leaves the serialised FMU state
+    bit for bit as it was (the update cache it filled is scratch, zero in a blob), and
+    a blob read back into another instance and written again is the same bytes; that
+    instance then steps as the first."""
+    init, good, bad, h_bad = REFUSED_BY_ENVELOPE[model]
+    a = Host(model, fmi, name="a")
+    a.init(**init)
+    _good_steps(a, good, 0, 1, model)
+    before = _blob(a)
+    outs = a.get_many(STATE_RUNS[model]["outs"])
+    a.set(**bad)
+    with pytest.raises(FMICallException) as e:
+        a.step(1e-3, h_bad)
+    assert _status(e) == 3 and "left its envelope" in a.messages()[-1], a.messages()
+    assert a.get_many(STATE_RUNS[model]["outs"]) == outs
+    a.set(**good)                       # the inputs of the blob's instance again
+    assert _blob(a) == before
+    b = Host(model, fmi, name="b")
+    b.init(**STATE_RUNS[model]["other_init"])
+    _restore_blob(b, before)
+    assert _blob(b) == before
+    assert _good_steps(b, good, 1, 30, model) == _good_steps(a, good, 1, 30, model)
+    a.free()
+    b.free()
 
 
 def _battery_inputs(k):

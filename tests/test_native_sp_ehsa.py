@@ -29,8 +29,9 @@ from native_compilers import compiler_fixtures
 
 SRC = ROOT / "native" / "sp_ehsa"
 NUM = ROOT / "native" / "numerics"
+UTIL = ROOT / "native" / "util"
 SOURCES = [SRC / f for f in ("absorber.c", "drivetrain.c", "generator.c", "friction.c", "endstop.c")] \
-    + [NUM / "linalg.c"]
+    + [NUM / "linalg.c", UTIL / "textlog.c"]
 FLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Wpedantic", "-Werror",
          "-fPIC", "-shared"]
 
@@ -116,7 +117,7 @@ def build(cc, d):
     loaded library."""
     (d / "probe.c").write_text(_probe_source())
     so = d / "libspehsa.so"
-    r = subprocess.run(cc + FLAGS + [f"-I{SRC}", f"-I{NUM}", "-o", str(so)] + [str(f) for f in SOURCES]
+    r = subprocess.run(cc + FLAGS + [f"-I{SRC}", f"-I{NUM}", f"-I{UTIL}", "-o", str(so)] + [str(f) for f in SOURCES]
                        + [str(d / "probe.c"), "-lm"], capture_output=True, text=True)
     assert r.returncode == 0, f"{' '.join(cc)} failed:\n{r.stderr}"
     L = ctypes.CDLL(str(so))

@@ -14,7 +14,6 @@
  *     use, from the same expressions, so the values are the ones Python computes.
  */
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -22,6 +21,7 @@
 #include "controller.h"
 #include "coupling.h"
 #include "ocv.h"
+#include "textlog.h"
 
 /* ------------------------------------------------------------------ helpers */
 
@@ -51,42 +51,12 @@ static int regime_index(int closed, int aux_on, int mode) {
     return closed * 6 + aux_on * 3 + mode;
 }
 
-/* The event texts of one step: Python's list self._msgs. Texts are joined by '\n'
- * into the caller's buffer as long as they fit whole: the first that does not and
- * every later one are left out (the buffer holds the first texts, in order); every
- * text is counted. */
+/* The event texts of one step (Python's list self._msgs, native/util/textlog.h)
+ * and the time advanced within it. */
 typedef struct {
-    char *buf;
-    size_t size;
-    size_t len;
-    int count;
-    int full;           /* a text has been left out */
+    TextLog texts;
     double tau;         /* self._tau: time advanced within the step [s] */
 } StepLog;
-
-static void log_event(StepLog *events, const char *fmt, ...) {
-    char text[CIRCUIT_MSG_MAX];
-    va_list ap;
-    int n;
-    size_t need;
-    events->count++;
-    va_start(ap, fmt);
-    n = vsnprintf(text, sizeof text, fmt, ap);
-    va_end(ap);
-    if (n < 0 || events->full || events->buf == NULL || events->size == 0) {
-        return;
-    }
-    need = (size_t)n + (events->len > 0 ? 1 : 0);
-    if ((size_t)n >= sizeof text || events->len + need >= events->size) {
-        events->full = 1;   /* does not fit whole: left out, counted */
-        return;
-    }
-    if (events->len > 0) {
-        events->buf[events->len++] = '\n';
-    }
-    memcpy(events->buf + events->len, text, (size_t)n + 1);
-    events->len += (size_t)n;
-}
 
 /* Python's min(a, b): the first unless the second is smaller */
 static double py_min(double a, double b) {
@@ -350,7 +320,7 @@ static void advance(Circuit *c, StepLog *events, int slot, double h, int depth) 
     t_event = s->t + events->tau;
     if (aux1 != s->aux_on) {
         s->aux_on = aux1;
-        log_event(events, "auxiliary load %s at t = %.6g s, battery terminal voltage %.4g V",
+        textlog_add(&events->texts, "auxiliary load %s at t = %.6g s, battery terminal voltage %.4g V",
                   aux1 ? "reconnected" : "disconnected", py_fmt(t_event), py_fmt(vt1));
     }
     if (closed1 != s->closed) {
@@ -361,11 +331,11 @@ static void advance(Circuit *c, StepLog *events, int slot, double h, int depth) 
             G = s->aux_on ? c->G_aux_on : 0.0;    /* the aux switch above already applied */
             vt_open = (U1 + w1) / (1.0 + p->R_0 * G);
             s->V_set = controller_setpoint(c->latch, vt_open, p->V_dump);
-            log_event(events, "charge path opened at t = %.6g s: battery terminal voltage %.4g V"
+            textlog_add(&events->texts, "charge path opened at t = %.6g s: battery terminal voltage %.4g V"
                       " reached V_max = %g V (soc %.4g); the dump chopper takes over at %.4g V",
                       py_fmt(t_event), py_fmt(vt1), py_fmt(p->V_max), py_fmt(soc1), py_fmt(s->V_set));
         } else {
-            log_event(events, "charge path closed at t = %.6g s: terminal voltage %.4g V fell to"
+            textlog_add(&events->texts, "charge path closed at t = %.6g s: terminal voltage %.4g V fell to"
                       " V_rec = %g V, and closed it is %.4g V, below V_max = %g V", py_fmt(t_event),
                       py_fmt(vt1), py_fmt(p->V_rec), py_fmt(vtc1), py_fmt(p->V_max));
         }
@@ -381,15 +351,8 @@ int circuit_step(Circuit *c, double i_in, double h, char *msg, size_t msg_size) 
     long n, j;
     int k, out;
 
-    events.buf = msg;
-    events.size = msg_size;
-    events.len = 0;
-    events.count = 0;
-    events.full = 0;
+    textlog_open(&events.texts, msg, msg_size);
     events.tau = 0.0;
-    if (msg != NULL && msg_size > 0) {
-        msg[0] = '\0';
-    }
     /* Where the Python fails, refuse instead, before touching the state. The
      * Python (circuit.py, Circuit.step, the line n = max(1, ...)) raises
      * ZeroDivisionError when h_sub underflows to 0 (C_bus = R_slope = 1e-200 pass
@@ -399,7 +362,7 @@ int circuit_step(Circuit *c, double i_in, double h, char *msg, size_t msg_size) 
      * in reasonable time is taken here identically. */
     n_real = ceil(h / c->h_sub - 1e-9);
     if (!(h > 0.0 && isfinite(h)) || !(n_real <= CIRCUIT_MAX_SUBSTEPS)) {
-        log_event(&events, "step h = %g s refused by the battery circuit: it must be finite, > 0 and"
+        textlog_add(&events.texts, "step h = %g s refused by the battery circuit: it must be finite, > 0 and"
                   " need at most %g substeps of h_sub = %g s", py_fmt(h), CIRCUIT_MAX_SUBSTEPS,
                   py_fmt(c->h_sub));
         return -1;
@@ -425,11 +388,11 @@ int circuit_step(Circuit *c, double i_in, double h, char *msg, size_t msg_size) 
     observe(c);
     out = !(0.0 <= s->soc && s->soc <= 1.0);
     if (out && !s->soc_out) {
-        log_event(&events, "soc = %.6g left [0, 1] at t = %.6g s: the OCV table is extrapolated"
+        textlog_add(&events.texts, "soc = %.6g left [0, 1] at t = %.6g s: the OCV table is extrapolated"
                   " (check V_max and the BMS, or Q_nom)", py_fmt(s->soc), py_fmt(s->t));
     }
     s->soc_out = out;
-    return events.count;
+    return events.texts.count;
 }
 
 /* ------------------------------------------------------------------ energies */

@@ -55,9 +55,6 @@
  * about 4 times that where the BMS chatters between V_max and V_rec) */
 #define CIRCUIT_MAX_SUBSTEPS 1e7
 
-/* the longest single event text, terminator included */
-#define CIRCUIT_MSG_MAX 320
-
 /* circuit.ENERGY_TERMS in order: the keys of E (energies since start [J]) and P
  * (means over the last step [W]) */
 enum { TERM_in, TERM_batt, TERM_dump, TERM_aux, TERM_R_s, TERM_R_0, TERM_R_1, N_TERMS };

@@ -8,6 +8,8 @@
 #ifndef BATTERY_CONFIG_H
 #define BATTERY_CONFIG_H
 
+#include <stddef.h>
+
 #include "circuit.h"
 #include "variables.h"
 
@@ -20,6 +22,12 @@ typedef struct {
     int warned_h_couple;  /* the coupling warning was logged (Python: warn_once "h_couple") */
     Circuit c;            /* the physics (native/battery/circuit.h) */
 } ModelData;
+
+/* the physics' update cache: scratch, a pure function of the parameters (a result
+ * never depends on what it holds), empty when zero; a serialised FMU state holds it
+ * zero (native/include/model.h) */
+#define MODEL_SCRATCH_OFFSET offsetof(ModelData, c.cache)
+#define MODEL_SCRATCH_SIZE sizeof(CircuitCache)
 
 /* what a refused step puts back (BatteryCircuit.STATE and the warnings given) */
 typedef struct {

@@ -7,22 +7,7 @@
 
 #include "model.h"
 #include "coupling.h"
-
-void setStartValues(ModelInstance *comp)
-{
-    size_t i;
-    for (i = 0; i < modelVariableCount; i++) {
-        const VariableInfo *v = &modelVariables[i];
-        if (v->offset < 0)
-            continue;
-        if (v->kind == KIND_REAL)
-            *(double *)((char *)&comp->modelData + v->offset) = v->start;
-        else
-            *(int *)((char *)&comp->modelData + v->offset) = (int)v->start;
-    }
-    M(started) = 0;
-    M(warned_h_couple) = 0;
-}
+#include "textlog.h"
 
 /* the parameters the outputs are computed from: the physics' once started
  * (BatteryCircuit._params) */
@@ -161,44 +146,22 @@ Status doModelStep(ModelInstance *comp, double t, double h, char *msg, size_t ms
 {
     const BatteryParams *p = &M(c).p;
     const double limit = 0.5 * coupling_h_stable(p->R_src, p->C_bus);
-    size_t used = 0;
-    int n, written = 0;
+    TextLog log;
+    char *tail;
+    size_t room;
     (void)t;
-    msg[0] = '\0';
+    textlog_open(&log, msg, msg_size);
     if (!M(started)) {
-        snprintf(msg, msg_size, "the physics was not started");
+        textlog_add(&log, "the physics was not started");
         return Error;
     }
     if (h > limit && !M(warned_h_couple)) {
         M(warned_h_couple) = 1;
-        used = (size_t)snprintf(msg, msg_size, "communication step %g s exceeds R_src*C_bus/2 = %g s: an"
-                                " explicit exchange with a rectifier of source resistance R_src = %g Ohm"
-                                " is stable only for h < R_src*C_bus", h, limit, p->R_src);
-        if (used >= msg_size)
-            used = msg_size - 1;
+        textlog_add(&log, "communication step %g s exceeds R_src*C_bus/2 = %g s: an explicit exchange with a"
+                    " rectifier of source resistance R_src = %g Ohm is stable only for h < R_src*C_bus", h,
+                    limit, p->R_src);
     }
-    if (used + 1 < msg_size) {
-        if (used)
-            msg[used++] = '\n';
-        n = circuit_step(&M(c), M(i_in), h, msg + used, msg_size - used);
-    } else {
-        n = circuit_step(&M(c), M(i_in), h, NULL, 0);
-    }
-    if (n < 0) {
-        memmove(msg, msg + used, strlen(msg + used) + 1);
-        return Error;
-    }
-    if (n > 0) {
-        const char *q;
-        for (q = msg + used, written = *q ? 1 : 0; *q; q++)
-            written += *q == '\n';
-        if (written < n) {
-            size_t len = strlen(msg);
-            snprintf(msg + len, msg_size - len, "%s(%d more event texts not written)", len ? "\n" : "",
-                     n - written);
-        }
-    }
-    if (used && msg[used - 1] == '\n' && msg[used] == '\0')
-        msg[used - 1] = '\0';
-    return msg[0] ? Warning : OK;
+    tail = textlog_tail(&log, &room);
+    textlog_join(&log, circuit_step(&M(c), M(i_in), h, tail, room));
+    return log.failed ? Error : log.len > 0 ? Warning : OK;
 }

@@ -29,7 +29,6 @@
  *     of non-finite entries would make the state NaN silently: both refused.
  */
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -38,42 +37,9 @@
 #include "friction.h"
 #include "linalg.h"
 #include "pymath.h"
+#include "textlog.h"
 
 /* ------------------------------------------------------------------ helpers */
-
-/* The warning texts of one step (the Python's list msgs): joined by '\n' into the
- * caller's buffer as long as they fit whole; every text is counted. */
-typedef struct {
-    char *buf;
-    size_t size;
-    size_t len;
-    int count;
-    int full;           /* a text has been left out */
-} StepLog;
-
-static void log_text(StepLog *log, const char *fmt, ...) {
-    char text[ABSORBER_MSG_MAX];
-    va_list ap;
-    int n;
-    size_t need;
-    log->count++;
-    va_start(ap, fmt);
-    n = vsnprintf(text, sizeof text, fmt, ap);
-    va_end(ap);
-    if (n < 0 || log->full || log->buf == NULL || log->size == 0) {
-        return;
-    }
-    need = (size_t)n + (log->len > 0 ? 1 : 0);
-    if ((size_t)n >= sizeof text || log->len + need >= log->size) {
-        log->full = 1;      /* does not fit whole: left out, counted */
-        return;
-    }
-    if (log->len > 0) {
-        log->buf[log->len++] = '\n';
-    }
-    memcpy(log->buf + log->len, text, (size_t)n + 1);
-    log->len += (size_t)n;
-}
 
 /* the regime tuple (pol, band, fwd, cond, bz) of Absorber.regime and decode */
 typedef struct {
@@ -534,7 +500,7 @@ static double belt_force(const Absorber *a, double d, double u, double v) {
 }
 
 /* Absorber._stop_events: count an excursion out of the stroke and say so once */
-static void stop_events(Absorber *a, StepLog *log, double x0, double x1) {
+static void stop_events(Absorber *a, TextLog *log, double x0, double x1) {
     AbsorberState *s = &a->s;
     double stroke = a->p.stroke;
     int out = x1 < 0.0 || x1 > stroke || x0 < 0.0 || x0 > stroke;
@@ -542,7 +508,7 @@ static void stop_events(Absorber *a, StepLog *log, double x0, double x1) {
         const char *side;
         s->stop_hits += 1;
         side = py_max(x0, x1) > stroke ? "full compression (x > stroke)" : "full extension (x < 0)";
-        log_text(log, "stroke left at t = %.6g s towards %s: x = %.6g m, stroke = %g m; the end stop"
+        textlog_add(log, "stroke left at t = %.6g s towards %s: x = %.6g m, stroke = %g m; the end stop"
                  " takes the load", py_fmt(s->t), side, py_fmt(x1), py_fmt(stroke));
     }
     s->outside = x1 < 0.0 || x1 > stroke;
@@ -553,25 +519,18 @@ int absorber_step(Absorber *a, double x, double v, double R_load, double v_bus, 
                   char *msg, size_t msg_size) {
     AbsorberState *s = &a->s;
     AbsorberState saved;
-    StepLog log;
+    TextLog log;
     double x0, vc, e_mech0, e_elec0, impulse, hm, x1, stroke, imp_stop, f_stop_end, prev, f_mean, fb;
     double n_real = 1.0;
     int has_prev, om, switched;
 
-    log.buf = msg;
-    log.size = msg_size;
-    log.len = 0;
-    log.count = 0;
-    log.full = 0;
-    if (msg != NULL && msg_size > 0) {
-        msg[0] = '\0';
-    }
+    textlog_open(&log, msg, msg_size);
     hm = a->h_max;
     if (h > hm) {
         n_real = ceil(h / hm - 1e-9);
     }
     if (!(h > 0.0 && isfinite(h)) || !(n_real <= ABSORBER_MAX_SUBSTEPS)) {
-        log_text(&log, "step h = %g s refused by the absorber: it must be finite, > 0 and need at most"
+        textlog_add(&log, "step h = %g s refused by the absorber: it must be finite, > 0 and need at most"
                  " %g substeps of h_max = %g s", py_fmt(h), ABSORBER_MAX_SUBSTEPS, py_fmt(hm));
         return -1;
     }
@@ -641,13 +600,8 @@ int absorber_step(Absorber *a, double x, double v, double R_load, double v_bus, 
 
 failed:
     *s = saved;
-    log.count = 0;
-    log.len = 0;
-    log.full = 0;
-    if (msg != NULL && msg_size > 0) {
-        msg[0] = '\0';
-    }
-    log_text(&log, "step h = %g s refused by the absorber: a regime's update matrix is not finite"
+    textlog_open(&log, msg, msg_size);
+    textlog_add(&log, "step h = %g s refused by the absorber: a regime's update matrix is not finite"
              " (check L_i, h_max and R_load against the other parameters)", py_fmt(h));
     return -1;
 }

@@ -64,9 +64,6 @@
  * 1e7 substeps take about a second here */
 #define ABSORBER_MAX_SUBSTEPS 1e7
 
-/* the longest single message text, terminator included */
-#define ABSORBER_MSG_MAX 320
-
 /* absorber.ENERGY_TERMS in order ("mech", "elec") + LOSS_TERMS: the keys of E */
 enum { TERM_mech, TERM_elec, TERM_gear, TERM_fric, TERM_machine, TERM_copper, TERM_diode,
        TERM_belt, TERM_stop, N_TERMS };

@@ -8,6 +8,8 @@
 #ifndef SP_EHSA_CONFIG_H
 #define SP_EHSA_CONFIG_H
 
+#include <stddef.h>
+
 #include "absorber.h"
 #include "variables.h"
 
@@ -20,6 +22,12 @@ typedef struct {
     int warned_h_warn;    /* the h_warn warning was logged (Python: warn_once "h_warn") */
     Absorber a;           /* the physics (native/sp_ehsa/absorber.h) */
 } ModelData;
+
+/* the physics' update cache: scratch, a pure function of the parameters (a result
+ * never depends on what it holds), empty when zero; a serialised FMU state holds it
+ * zero (native/include/model.h) */
+#define MODEL_SCRATCH_OFFSET offsetof(ModelData, a.cache)
+#define MODEL_SCRATCH_SIZE sizeof(AbsorberCache)
 
 /* what a refused step puts back (SpEhsa.STATE and the warnings given) */
 typedef struct {

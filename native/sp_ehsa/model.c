@@ -6,22 +6,7 @@
 #include <string.h>
 
 #include "model.h"
-
-void setStartValues(ModelInstance *comp)
-{
-    size_t i;
-    for (i = 0; i < modelVariableCount; i++) {
-        const VariableInfo *v = &modelVariables[i];
-        if (v->offset < 0)
-            continue;
-        if (v->kind == KIND_REAL)
-            *(double *)((char *)&comp->modelData + v->offset) = v->start;
-        else
-            *(int *)((char *)&comp->modelData + v->offset) = (int)v->start;
-    }
-    M(started) = 0;
-    M(warned_h_warn) = 0;
-}
+#include "textlog.h"
 
 /* SpEhsa._params: the physics' parameters once started */
 static const SpEhsaParams *params(ModelInstance *comp)
@@ -88,33 +73,13 @@ Status checkParameters(ModelInstance *comp, char *msg, size_t msg_size)
     return OK;
 }
 
-/* the declared-range check of one input (Var.check), by value reference */
-static Status checkOne(ModelInstance *comp, unsigned vr, char *msg, size_t msg_size)
-{
-    /* checkInputRanges checks every input; here x and v alone, in that order */
-    const VariableInfo *v = findVariable(vr);
-    double x = *(const double *)((const char *)&comp->modelData + v->offset);
-    char val[40];
-    if (!isfinite(x)) {
-        snprintf(msg, msg_size, "input %s = %s %s is not finite", v->name, pyRepr(x, val, sizeof val), v->unit);
-        return Error;
-    }
-    if (!(v->lo <= x && x <= v->hi)) {
-        snprintf(msg, msg_size, "input %s = %s %s is out of range: must be >= %g and <= %g%s%s%s", v->name,
-                 pyRepr(x, val, sizeof val), v->unit, v->lo, v->hi, v->reason ? " (" : "",
-                 v->reason ? v->reason : "", v->reason ? ")" : "");
-        return Error;
-    }
-    return OK;
-}
-
 /* SpEhsa.check_inputs */
 Status checkInputs(ModelInstance *comp, char *msg, size_t msg_size)
 {
     char a[40];
     const double stroke = params(comp)->stroke;
     const int lm = M(p).load_mode;
-    if (checkOne(comp, VR_x, msg, msg_size) != OK || checkOne(comp, VR_v, msg, msg_size) != OK)
+    if (checkInput(comp, VR_x, msg, msg_size) != OK || checkInput(comp, VR_v, msg, msg_size) != OK)
         return Error;
     if (!(-MODEL_X_PAST <= M(x) && M(x) <= stroke + MODEL_X_PAST)) {
         snprintf(msg, msg_size, "input x = %s m is more than %g m past an end stop: must be in [%g, stroke + %g]"
@@ -205,29 +170,21 @@ Status startModel(ModelInstance *comp, char *msg, size_t msg_size)
 Status doModelStep(ModelInstance *comp, double t, double h, char *msg, size_t msg_size)
 {
     const double h_warn = M(a).p.h_warn;
-    size_t used = 0;
-    int n;
+    TextLog log;
+    char *tail;
+    size_t room;
     (void)t;
-    msg[0] = '\0';
+    textlog_open(&log, msg, msg_size);
     if (!M(started)) {
-        snprintf(msg, msg_size, "the physics was not started");
+        textlog_add(&log, "the physics was not started");
         return Error;
     }
     if (h > h_warn && !M(warned_h_warn)) {
         M(warned_h_warn) = 1;
-        used = (size_t)snprintf(msg, msg_size, "communication step %g s exceeds h_warn = %g s: coupling through"
-                                " the belt (k_c) is validated up to h_warn", h, h_warn);
-        if (used + 1 >= msg_size)
-            used = msg_size - 2;
-        msg[used++] = '\n';
-        msg[used] = '\0';
+        textlog_add(&log, "communication step %g s exceeds h_warn = %g s: coupling through the belt (k_c) is"
+                    " validated up to h_warn", h, h_warn);
     }
-    n = absorber_step(&M(a), M(x), M(v), M(R_load), M(v_bus), h, msg + used, msg_size - used);
-    if (n < 0) {
-        memmove(msg, msg + used, strlen(msg + used) + 1);
-        return Error;
-    }
-    if (n == 0 && used)
-        msg[used - 1] = '\0';
-    return msg[0] ? Warning : OK;
+    tail = textlog_tail(&log, &room);
+    textlog_join(&log, absorber_step(&M(a), M(x), M(v), M(R_load), M(v_bus), h, tail, room));
+    return log.failed ? Error : log.len > 0 ? Warning : OK;
 }

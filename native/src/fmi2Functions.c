@@ -2,9 +2,6 @@
  * and the call sequence, then calls the version-neutral glue. Every fmi2 function
  * the standard declares is defined (a model-exchange or unsupported one returns
  * fmi2Error with a log line). */
-#include <stdarg.h>
-#include <stdio.h>
-#include <string.h>
 
 #include "fmi2Functions.h"
 #include "instance.h"
@@ -54,21 +51,10 @@ const char *fmi2GetVersion(void) { return fmi2Version; }
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[])
 {
-    size_t i;
     CHECK("fmi2SetDebugLogging", AFTER_INSTANTIATE);
     if (nCategories > 0)
         NOT_NULL("fmi2SetDebugLogging", categories);
-    for (i = 0; i < nCategories; i++) {
-        const char *k = categories[i];
-        if (k == NULL || (strcmp(k, "logEvents") && strcmp(k, "logStatusWarning") && strcmp(k, "logStatusError"))) {
-            logMessage(S, Error, "fmi2SetDebugLogging: unknown log category %s (this FMU has logEvents,"
-                       " logStatusWarning, logStatusError)", k ? k : "(null)");
-            return fmi2Error;
-        }
-    }
-    /* warnings and errors are logged always; the switch governs the events */
-    S->logEvents = loggingOn != 0;
-    return fmi2OK;
+    return (fmi2Status)setDebugLogging(S, "fmi2SetDebugLogging", loggingOn, nCategories, categories);
 }
 
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
@@ -101,15 +87,13 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     (void)stopTimeDefined;
     (void)stopTime;
     CHECK("fmi2SetupExperiment", Instantiated);
-    S->startTime = startTime;
-    S->time = startTime;
-    return fmi2OK;
+    return (fmi2Status)setStartTime(S, "setupExperiment", startTime);
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
     CHECK("fmi2EnterInitializationMode", Instantiated);
-    return (fmi2Status)enterInitialization(S, S->startTime);
+    return (fmi2Status)enterInitialization(S);
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
@@ -192,14 +176,16 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
 {
     size_t i;
+    int phase;
     CHECK("fmi2SetReal", SET_MASK);
     if (nvr == 0)
         return fmi2OK;
     NOT_NULL("fmi2SetReal", vr);
     NOT_NULL("fmi2SetReal", value);
-    for (i = 0; i < nvr; i++)
-        if (setReal(S, vr[i], value[i]) != OK)
-            return fmi2Error;
+    for (phase = SET_LOOKUP; phase <= SET_STORE; phase++)     /* all or nothing: instance.h */
+        for (i = 0; i < nvr; i++)
+            if (setReal(S, vr[i], value[i], (SetPhase)phase) != OK)
+                return fmi2Error;
     return fmi2OK;
 }
 
@@ -207,14 +193,16 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
                           const fmi2Integer value[])
 {
     size_t i;
+    int phase;
     CHECK("fmi2SetInteger", SET_MASK);
     if (nvr == 0)
         return fmi2OK;
     NOT_NULL("fmi2SetInteger", vr);
     NOT_NULL("fmi2SetInteger", value);
-    for (i = 0; i < nvr; i++)
-        if (setInteger(S, vr[i], value[i], 0) != OK)
-            return fmi2Error;
+    for (phase = SET_LOOKUP; phase <= SET_STORE; phase++)     /* all or nothing: instance.h */
+        for (i = 0; i < nvr; i++)
+            if (setInteger(S, vr[i], value[i], 0, (SetPhase)phase) != OK)
+                return fmi2Error;
     return fmi2OK;
 }
 

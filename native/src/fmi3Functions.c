@@ -3,8 +3,6 @@
  * the standard declares is defined: Float64, Int32 and (for the Enumerations)
  * Int64 access; the rest (other types, model exchange, scheduled execution, clocks,
  * derivatives, event mode) return fmi3Error with a log line. */
-#include <stdio.h>
-#include <string.h>
 
 #include "fmi3Functions.h"
 #include "instance.h"
@@ -57,20 +55,10 @@ const char *fmi3GetVersion(void) { return fmi3Version; }
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
                                const fmi3String categories[])
 {
-    size_t i;
     CHECK("fmi3SetDebugLogging", AFTER_INSTANTIATE);
     if (nCategories > 0)
         NOT_NULL("fmi3SetDebugLogging", categories);
-    for (i = 0; i < nCategories; i++) {
-        const char *k = categories[i];
-        if (k == NULL || (strcmp(k, "logEvents") && strcmp(k, "logStatusWarning") && strcmp(k, "logStatusError"))) {
-            logMessage(S, Error, "fmi3SetDebugLogging: unknown log category %s (this FMU has logEvents,"
-                       " logStatusWarning, logStatusError)", k ? k : "(null)");
-            return fmi3Error;
-        }
-    }
-    S->logEvents = loggingOn != 0;
-    return fmi3OK;
+    return (fmi3Status)setDebugLogging(S, "fmi3SetDebugLogging", loggingOn, nCategories, categories);
 }
 
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
@@ -132,7 +120,9 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
 {
     (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
     CHECK("fmi3EnterInitializationMode", Instantiated);
-    return (fmi3Status)enterInitialization(S, startTime);
+    if (setStartTime(S, "enterInitializationMode", startTime) != OK)
+        return fmi3Error;
+    return (fmi3Status)enterInitialization(S);
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
@@ -156,84 +146,78 @@ fmi3Status fmi3Reset(fmi3Instance instance)
 
 /* ------------------------------------------------------------ variables */
 
-fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                          size_t nValueReferences, fmi3Float64 values[], size_t nValues)
+/* each type the variables have, in one shape (the Reference-FMUs' GET_VARIABLES /
+ * SET_VARIABLES): get##T(comp, vr, &value) and set##T(comp, vr, value, phase) over
+ * instance.c; Int64 is the Enumerations' type (FMI 3.0 sets and gets them as Int64) */
+static Status getFloat64(ModelInstance *comp, unsigned vr, fmi3Float64 *value)
 {
-    size_t i;
-    CHECK("fmi3GetFloat64", GET_MASK);
-    SCALARS("fmi3GetFloat64");
-    for (i = 0; i < nValueReferences; i++)
-        if (getReal(S, valueReferences[i], &values[i]) != OK)
-            return fmi3Error;
-    return fmi3OK;
+    return getReal(comp, vr, value);
 }
 
-fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                          size_t nValueReferences, const fmi3Float64 values[], size_t nValues)
+static Status setFloat64(ModelInstance *comp, unsigned vr, fmi3Float64 value, SetPhase phase)
 {
-    size_t i;
-    CHECK("fmi3SetFloat64", SET_MASK);
-    SCALARS("fmi3SetFloat64");
-    for (i = 0; i < nValueReferences; i++)
-        if (setReal(S, valueReferences[i], values[i]) != OK)
-            return fmi3Error;
-    return fmi3OK;
+    return setReal(comp, vr, value, phase);
 }
 
-fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                        size_t nValueReferences, fmi3Int32 values[], size_t nValues)
+static Status getInt32(ModelInstance *comp, unsigned vr, fmi3Int32 *value)
 {
-    size_t i;
-    CHECK("fmi3GetInt32", GET_MASK);
-    SCALARS("fmi3GetInt32");
-    for (i = 0; i < nValueReferences; i++) {
-        int v;
-        if (getInteger(S, valueReferences[i], &v, 0) != OK)
-            return fmi3Error;
-        values[i] = v;
+    int v;
+    Status s = getInteger(comp, vr, &v, 0);
+    if (s == OK)
+        *value = v;
+    return s;
+}
+
+static Status setInt32(ModelInstance *comp, unsigned vr, fmi3Int32 value, SetPhase phase)
+{
+    return setInteger(comp, vr, value, 0, phase);
+}
+
+static Status getInt64(ModelInstance *comp, unsigned vr, fmi3Int64 *value)
+{
+    int v;
+    Status s = getInteger(comp, vr, &v, 1);
+    if (s == OK)
+        *value = v;
+    return s;
+}
+
+static Status setInt64(ModelInstance *comp, unsigned vr, fmi3Int64 value, SetPhase phase)
+{
+    return setInteger(comp, vr, (long long)value, 1, phase);
+}
+
+/* fmi3Get<T> and fmi3Set<T> of a type the variables have; a set is all or nothing
+ * (instance.h SetPhase) */
+#define ACCESSORS(T)                                                                             \
+    fmi3Status fmi3Get##T(fmi3Instance instance, const fmi3ValueReference valueReferences[],    \
+                          size_t nValueReferences, fmi3##T values[], size_t nValues)             \
+    {                                                                                            \
+        size_t i;                                                                                \
+        CHECK("fmi3Get" #T, GET_MASK);                                                           \
+        SCALARS("fmi3Get" #T);                                                                   \
+        for (i = 0; i < nValueReferences; i++)                                                   \
+            if (get##T(S, valueReferences[i], &values[i]) != OK)                                 \
+                return fmi3Error;                                                                \
+        return fmi3OK;                                                                           \
+    }                                                                                            \
+    fmi3Status fmi3Set##T(fmi3Instance instance, const fmi3ValueReference valueReferences[],    \
+                          size_t nValueReferences, const fmi3##T values[], size_t nValues)       \
+    {                                                                                            \
+        size_t i;                                                                                \
+        int phase;                                                                               \
+        CHECK("fmi3Set" #T, SET_MASK);                                                           \
+        SCALARS("fmi3Set" #T);                                                                   \
+        for (phase = SET_LOOKUP; phase <= SET_STORE; phase++)                                    \
+            for (i = 0; i < nValueReferences; i++)                                               \
+                if (set##T(S, valueReferences[i], values[i], (SetPhase)phase) != OK)             \
+                    return fmi3Error;                                                            \
+        return fmi3OK;                                                                           \
     }
-    return fmi3OK;
-}
 
-fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                        size_t nValueReferences, const fmi3Int32 values[], size_t nValues)
-{
-    size_t i;
-    CHECK("fmi3SetInt32", SET_MASK);
-    SCALARS("fmi3SetInt32");
-    for (i = 0; i < nValueReferences; i++)
-        if (setInteger(S, valueReferences[i], values[i], 0) != OK)
-            return fmi3Error;
-    return fmi3OK;
-}
-
-/* Int64: the Enumerations (FMI 3.0 sets and gets them as Int64) */
-fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                        size_t nValueReferences, fmi3Int64 values[], size_t nValues)
-{
-    size_t i;
-    CHECK("fmi3GetInt64", GET_MASK);
-    SCALARS("fmi3GetInt64");
-    for (i = 0; i < nValueReferences; i++) {
-        int v;
-        if (getInteger(S, valueReferences[i], &v, 1) != OK)
-            return fmi3Error;
-        values[i] = v;
-    }
-    return fmi3OK;
-}
-
-fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                        size_t nValueReferences, const fmi3Int64 values[], size_t nValues)
-{
-    size_t i;
-    CHECK("fmi3SetInt64", SET_MASK);
-    SCALARS("fmi3SetInt64");
-    for (i = 0; i < nValueReferences; i++)
-        if (setInteger(S, valueReferences[i], (long long)values[i], 1) != OK)
-            return fmi3Error;
-    return fmi3OK;
-}
+ACCESSORS(Float64)
+ACCESSORS(Int32)
+ACCESSORS(Int64)
 
 /* every other type: no variable has it */
 #define NO_TYPE(f, T)                                                   \
@@ -251,27 +235,28 @@ fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueReference valueRef
 #pragma GCC diagnostic ignored "-Wunused-parameter"
 #endif
 
-#define GETTER(name, T, ctype)                                                                   \
-    fmi3Status fmi3Get##name(fmi3Instance instance, const fmi3ValueReference valueReferences[], \
-                             size_t nValueReferences, ctype values[], size_t nValues)            \
+/* fmi3Get<T> and fmi3Set<T> of a type no variable has */
+#define NO_ACCESSORS(T)                                                                          \
+    fmi3Status fmi3Get##T(fmi3Instance instance, const fmi3ValueReference valueReferences[],    \
+                          size_t nValueReferences, fmi3##T values[], size_t nValues)             \
     {                                                                                            \
-        NO_TYPE("fmi3Get" #name, T);                                                             \
+        NO_TYPE("fmi3Get" #T, #T);                                                               \
     }                                                                                            \
-    fmi3Status fmi3Set##name(fmi3Instance instance, const fmi3ValueReference valueReferences[], \
-                             size_t nValueReferences, const ctype values[], size_t nValues)      \
+    fmi3Status fmi3Set##T(fmi3Instance instance, const fmi3ValueReference valueReferences[],    \
+                          size_t nValueReferences, const fmi3##T values[], size_t nValues)       \
     {                                                                                            \
-        NO_TYPE("fmi3Set" #name, T);                                                             \
+        NO_TYPE("fmi3Set" #T, #T);                                                               \
     }
 
-GETTER(Float32, "Float32", fmi3Float32)
-GETTER(Int8, "Int8", fmi3Int8)
-GETTER(UInt8, "UInt8", fmi3UInt8)
-GETTER(Int16, "Int16", fmi3Int16)
-GETTER(UInt16, "UInt16", fmi3UInt16)
-GETTER(UInt32, "UInt32", fmi3UInt32)
-GETTER(UInt64, "UInt64", fmi3UInt64)
-GETTER(Boolean, "Boolean", fmi3Boolean)
-GETTER(String, "String", fmi3String)
+NO_ACCESSORS(Float32)
+NO_ACCESSORS(Int8)
+NO_ACCESSORS(UInt8)
+NO_ACCESSORS(Int16)
+NO_ACCESSORS(UInt16)
+NO_ACCESSORS(UInt32)
+NO_ACCESSORS(UInt64)
+NO_ACCESSORS(Boolean)
+NO_ACCESSORS(String)
 
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                          size_t nValueReferences, size_t valueSizes[], fmi3Binary values[], size_t nValues)

@@ -6,6 +6,7 @@
  * changes nothing), and freeInstance is always safe.
  */
 #include <math.h>
+#include <stddef.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -144,7 +145,8 @@ static const VariableInfo *lookup(ModelInstance *comp, unsigned vr, VariableKind
     return v;
 }
 
-/* PhysicsSlave._set: parameters before the end of initialisation, inputs always */
+/* PhysicsSlave._check_settable: parameters before the end of initialisation, inputs
+ * always */
 static Status settable(ModelInstance *comp, const VariableInfo *v, double x)
 {
     char value[40];
@@ -165,25 +167,40 @@ static Status settable(ModelInstance *comp, const VariableInfo *v, double x)
     return OK;
 }
 
-Status setReal(ModelInstance *comp, unsigned vr, double value)
+/* PhysicsSlave._set_all, one variable at a time: SET_LOOKUP (_lookup), SET_CHECK
+ * (_check_settable), SET_STORE (setattr: inputs and parameters are stored as sent,
+ * their ranges are checked where a status can be returned) */
+Status setReal(ModelInstance *comp, unsigned vr, double value, SetPhase phase)
 {
-    const VariableInfo *v = lookup(comp, vr, KIND_REAL, 0, 1);
-    if (v == NULL || settable(comp, v, value) != OK)
+    const VariableInfo *v;
+    if (phase == SET_STORE) {
+        *realAt(comp, findVariable(vr)) = value;
+        return OK;
+    }
+    v = lookup(comp, vr, KIND_REAL, 0, 1);
+    if (v == NULL || (phase == SET_CHECK && settable(comp, v, value) != OK))
         return Error;
-    *realAt(comp, v) = value;
     return OK;
 }
 
-Status setInteger(ModelInstance *comp, unsigned vr, long long value, int asEnumeration)
+Status setInteger(ModelInstance *comp, unsigned vr, long long value, int asEnumeration, SetPhase phase)
 {
-    const VariableInfo *v = lookup(comp, vr, KIND_INTEGER, asEnumeration, 1);
-    if (v == NULL || settable(comp, v, (double)value) != OK)
-        return Error;
-    if (value < -2147483647LL - 1 || value > 2147483647LL) {
-        logMessage(comp, Error, "%s = %lld is out of range: must be an Int32", v->name, value);
-        return Error;
+    const VariableInfo *v;
+    if (phase == SET_STORE) {
+        *intAt(comp, findVariable(vr)) = (int)value;
+        return OK;
     }
-    *intAt(comp, v) = (int)value;
+    v = lookup(comp, vr, KIND_INTEGER, asEnumeration, 1);
+    if (v == NULL)
+        return Error;
+    if (phase == SET_CHECK) {
+        if (settable(comp, v, (double)value) != OK)
+            return Error;
+        if (value < -2147483647LL - 1 || value > 2147483647LL) {
+            logMessage(comp, Error, "%s = %lld is out of range: must be an Int32", v->name, value);
+            return Error;
+        }
+    }
     return OK;
 }
 
@@ -231,6 +248,23 @@ Status getInteger(ModelInstance *comp, unsigned vr, int *value, int asEnumeratio
 }
 
 /* ------------------------------------------------------------ lifecycle */
+
+/* ModelData zeroed, then every parameter and input at its start value (the
+ * variable table's): the physics not started */
+static void setStartValues(ModelInstance *comp)
+{
+    size_t i;
+    memset(&comp->modelData, 0, sizeof comp->modelData);
+    for (i = 0; i < modelVariableCount; i++) {
+        const VariableInfo *v = &modelVariables[i];
+        if (v->offset < 0)
+            continue;
+        if (v->kind == KIND_REAL)
+            *realAt(comp, v) = v->start;
+        else
+            *intAt(comp, v) = (int)v->start;
+    }
+}
 
 static const char *stateName(ModelState s)
 {
@@ -298,7 +332,6 @@ void freeInstance(ModelInstance *comp)
 
 Status resetInstance(ModelInstance *comp)
 {
-    memset(&comp->modelData, 0, sizeof comp->modelData);
     comp->state = Instantiated;
     comp->startTime = 0.0;
     comp->time = 0.0;
@@ -306,10 +339,37 @@ Status resetInstance(ModelInstance *comp)
     return OK;
 }
 
-Status enterInitialization(ModelInstance *comp, double startTime)
+Status setDebugLogging(ModelInstance *comp, const char *f, int loggingOn, size_t n, const char *const categories[])
 {
+    size_t i;
+    for (i = 0; i < n; i++) {
+        const char *k = categories[i];
+        if (k == NULL || (strcmp(k, "logEvents") && strcmp(k, "logStatusWarning") && strcmp(k, "logStatusError"))) {
+            logMessage(comp, Error, "%s: unknown log category %s (this FMU has logEvents, logStatusWarning,"
+                       " logStatusError)", f, k ? k : "(null)");
+            return Error;
+        }
+    }
+    comp->logEvents = loggingOn != 0;
+    return OK;
+}
+
+Status setStartTime(ModelInstance *comp, const char *f, double startTime)
+{
+    char t[40];
+    if (!isfinite(startTime)) {
+        logMessage(comp, Error, "%s: start time = %s s refused: must be finite", f,
+                   pyRepr(startTime, t, sizeof t));
+        return Error;
+    }
     comp->startTime = startTime;
     comp->time = startTime;
+    return OK;
+}
+
+Status enterInitialization(ModelInstance *comp)
+{
+    comp->time = comp->startTime;
     comp->state = InitializationMode;
     return OK;
 }
@@ -343,33 +403,31 @@ static int checkParameter(ModelInstance *comp, const VariableInfo *v, char *buf,
     return 0;
 }
 
+Status checkInput(ModelInstance *comp, unsigned vr, char *msg, size_t msg_size)
+{
+    const VariableInfo *v = findVariable(vr);
+    char val[40];
+    double x = v->kind == KIND_REAL ? *realAt(comp, v) : (double)*intAt(comp, v);
+    if (isfinite(x) && v->lo <= x && x <= v->hi)
+        return OK;                    /* the common case: no formatting */
+    if (v->kind == KIND_REAL)
+        pyRepr(x, val, sizeof val);
+    else
+        snprintf(val, sizeof val, "%d", *intAt(comp, v));
+    if (!isfinite(x))
+        snprintf(msg, msg_size, "input %s = %s %s is not finite", v->name, val, v->unit);
+    else
+        snprintf(msg, msg_size, "input %s = %s %s is out of range: must be >= %g and <= %g%s%s%s", v->name, val,
+                 v->unit, v->lo, v->hi, v->reason ? " (" : "", v->reason ? v->reason : "", v->reason ? ")" : "");
+    return Error;
+}
+
 Status checkInputRanges(ModelInstance *comp, char *msg, size_t msg_size)
 {
-    char val[40];
     size_t i;
-    for (i = 0; i < modelVariableCount; i++) {
-        const VariableInfo *v = &modelVariables[i];
-        double x;
-        if (v->causality != CAUSALITY_INPUT)
-            continue;
-        x = v->kind == KIND_REAL ? *realAt(comp, v) : (double)*intAt(comp, v);
-        if (isfinite(x) && v->lo <= x && x <= v->hi)
-            continue;                 /* the common case: no formatting */
-        if (v->kind == KIND_REAL)
-            pyRepr(x, val, sizeof val);
-        else
-            snprintf(val, sizeof val, "%d", *intAt(comp, v));
-        if (!isfinite(x)) {
-            snprintf(msg, msg_size, "input %s = %s %s is not finite", v->name, val, v->unit);
+    for (i = 0; i < modelVariableCount; i++)
+        if (modelVariables[i].causality == CAUSALITY_INPUT && checkInput(comp, (unsigned)i, msg, msg_size) != OK)
             return Error;
-        }
-        if (!(v->lo <= x && x <= v->hi)) {
-            snprintf(msg, msg_size, "input %s = %s %s is out of range: must be >= %g and <= %g%s%s%s", v->name,
-                     val, v->unit, v->lo, v->hi, v->reason ? " (" : "", v->reason ? v->reason : "",
-                     v->reason ? ")" : "");
-            return Error;
-        }
-    }
     return OK;
 }
 
@@ -538,7 +596,16 @@ typedef struct {
 
 /* serialised: a header naming the format, the model and its GUID, then the
  * SavedState bytes and their FNV-1a checksum. Readable only by the same build
- * of the same FMU (the struct's layout is the binary's). */
+ * of the same FMU (the struct's layout is the binary's). The model's scratch
+ * (MODEL_SCRATCH_OFFSET/SIZE, config.h: a cache, a pure function of the rest) is
+ * zero in the blob and zeroed on reading, so that equal states give equal blobs:
+ * a refused step, which may fill the cache, leaves the blob bit for bit as it was,
+ * and a blob read back and written again is the same bytes. */
+#ifndef MODEL_SCRATCH_SIZE
+#define MODEL_SCRATCH_OFFSET 0
+#define MODEL_SCRATCH_SIZE 0
+#endif
+#define SCRATCH_AT (offsetof(SavedState, modelData) + (MODEL_SCRATCH_OFFSET))
 #define STATE_MAGIC "SPEHSA-STATE"
 #define STATE_FORMAT 1u
 enum { H_MAGIC = 0, H_FORMAT = 16, H_PAYLOAD = 20, H_MODEL = 28, H_GUID = 92, H_CHECK = 156, HEADER_SIZE = 164 };
@@ -633,13 +700,15 @@ Status serializeState(ModelInstance *comp, const void *state, unsigned char *out
     strncpy((char *)out + H_MODEL, MODEL_NAME, H_GUID - H_MODEL - 1);
     strncpy((char *)out + H_GUID, MODEL_GUID, H_CHECK - H_GUID - 1);
     memcpy(out + HEADER_SIZE, state, sizeof(SavedState));
+    memset(out + HEADER_SIZE + SCRATCH_AT, 0, MODEL_SCRATCH_SIZE);
     put64(out + H_CHECK, fnv1a(out + HEADER_SIZE, sizeof(SavedState)));
     return OK;
 }
 
 Status deserializeState(ModelInstance *comp, const unsigned char *in, size_t size, void **state)
 {
-    SavedState s;
+    SavedState *s;
+    int saved;
     const char *f = "deSerializeFMUstate refused";
     char model[H_GUID - H_MODEL], guid[H_CHECK - H_GUID];
 
@@ -666,32 +735,39 @@ Status deserializeState(ModelInstance *comp, const unsigned char *in, size_t siz
                    model, MODEL_NAME);
         return Error;
     }
+    if (guid[0] == '\0') {
+        logMessage(comp, Error, "%s: the FMU state carries no guid: it was not saved by this build of %s; the"
+                   " instance is unchanged", f, MODEL_NAME);
+        return Error;
+    }
     if (strcmp(guid, MODEL_GUID) != 0) {
         logMessage(comp, Error, "%s: the FMU state was saved by a different build of %s (guid '%s', this FMU"
                    " '%s'); the instance is unchanged", f, MODEL_NAME, guid, MODEL_GUID);
         return Error;
     }
-    if (get64(in + H_PAYLOAD) != sizeof s || size != serializedStateSize()) {
+    if (get64(in + H_PAYLOAD) != sizeof *s || size != serializedStateSize()) {
         logMessage(comp, Error, "%s: the state blob has %lu bytes, a state of this FMU has %lu; the instance"
                    " is unchanged", f, (unsigned long)size, (unsigned long)serializedStateSize());
         return Error;
     }
-    if (get64(in + H_CHECK) != fnv1a(in + HEADER_SIZE, sizeof s)) {
+    if (get64(in + H_CHECK) != fnv1a(in + HEADER_SIZE, sizeof *s)) {
         logMessage(comp, Error, "%s: the state blob's checksum does not match (the bytes were changed); the"
                    " instance is unchanged", f);
         return Error;
     }
-    memcpy(&s, in + HEADER_SIZE, sizeof s);
-    if (s.state != Instantiated && s.state != InitializationMode && s.state != StepMode
-        && s.state != Terminated) {
+    memcpy(&saved, in + HEADER_SIZE + offsetof(SavedState, state), sizeof saved);
+    if (saved != Instantiated && saved != InitializationMode && saved != StepMode && saved != Terminated) {
         logMessage(comp, Error, "%s: the state blob holds no valid instance state (%d); the instance is"
-                   " unchanged", f, s.state);
+                   " unchanged", f, saved);
         return Error;
     }
-    if (*state == NULL && (*state = malloc(sizeof s)) == NULL) {
-        logMessage(comp, Error, "%s: out of memory (%lu bytes)", f, (unsigned long)sizeof s);
+    /* on the heap, not the stack: a state is as large as ModelData (75 kB for SpEhsa) */
+    if ((s = *state != NULL ? (SavedState *)*state : (SavedState *)malloc(sizeof *s)) == NULL) {
+        logMessage(comp, Error, "%s: out of memory (%lu bytes)", f, (unsigned long)sizeof *s);
         return Error;
     }
-    memcpy(*state, &s, sizeof s);
+    memcpy(s, in + HEADER_SIZE, sizeof *s);
+    memset((unsigned char *)s + SCRATCH_AT, 0, MODEL_SCRATCH_SIZE);
+    *state = s;
     return OK;
 }

@@ -20,13 +20,25 @@ void freeInstance(ModelInstance *comp);
 int allowedIn(ModelInstance *comp, const char *f, int mask);
 
 Status resetInstance(ModelInstance *comp);
-Status enterInitialization(ModelInstance *comp, double startTime);
+/* debug logging on or off for the n categories (f the call's name for the message):
+ * every category must be one of the FMU's; warnings and errors are logged always, the
+ * switch governs the events */
+Status setDebugLogging(ModelInstance *comp, const char *f, int loggingOn, size_t n, const char *const categories[]);
+/* the experiment's start time (FMI 2.0 setupExperiment, FMI 3.0 enterInitializationMode,
+ * f the call's name for the message): refused, nothing changed, unless finite */
+Status setStartTime(ModelInstance *comp, const char *f, double startTime);
+Status enterInitialization(ModelInstance *comp);
 Status exitInitialization(ModelInstance *comp);
 Status doStep(ModelInstance *comp, double t, double h);
 
-/* one variable; fixedInStepMode refuses parameters after initialisation */
-Status setReal(ModelInstance *comp, unsigned vr, double value);
-Status setInteger(ModelInstance *comp, unsigned vr, long long value, int asEnumeration);
+/* A set call is all or nothing (PhysicsSlave._set_all): the host's set runs every
+ * variable of the call through SET_LOOKUP (a variable of that type), then every one
+ * through SET_CHECK (settable now: parameters only before the end of initialisation;
+ * an Int32), then SET_STORE, which cannot fail; a refusal in the first two passes
+ * returns Error with the log line and changes nothing. */
+typedef enum { SET_LOOKUP, SET_CHECK, SET_STORE } SetPhase;
+Status setReal(ModelInstance *comp, unsigned vr, double value, SetPhase phase);
+Status setInteger(ModelInstance *comp, unsigned vr, long long value, int asEnumeration, SetPhase phase);
 Status getReal(ModelInstance *comp, unsigned vr, double *value);
 Status getInteger(ModelInstance *comp, unsigned vr, int *value, int asEnumeration);
 

@@ -4,21 +4,6 @@
 
 #include "model.h"
 
-void setStartValues(ModelInstance *comp)
-{
-    size_t i;
-    for (i = 0; i < modelVariableCount; i++) {
-        const VariableInfo *v = &modelVariables[i];
-        if (v->offset < 0)
-            continue;
-        if (v->kind == KIND_REAL)
-            *(double *)((char *)&comp->modelData + v->offset) = v->start;
-        else
-            *(int *)((char *)&comp->modelData + v->offset) = (int)v->start;
-    }
-    M(F) = 0.0;
-}
-
 Status getOutputReal(ModelInstance *comp, unsigned vr, double *value, char *msg, size_t msg_size)
 {
     if (vr == VR_F) {
