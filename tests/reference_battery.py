@@ -24,8 +24,8 @@ over each communication step.
 """
 
 import numpy as np
-from scipy.integrate import LSODA
-from scipy.optimize import brentq
+
+from reference_events import march
 
 #: docs/battery.md parameter table, by hand
 DEFAULTS = {"C_bus": 0.1, "Q_nom": 5.0, "soc0": 0.5, "R_0": 0.02, "R_1": 0.01, "C_1": 2000.0, "R_s": 0.01,
@@ -201,44 +201,10 @@ class BatteryReference:
         for _ in range(1000):
             f = self.rhs(z, i_in)
             ev = self.events(z)
-            solver = LSODA(f, t0, y, t1, rtol=RTOL, atol=ATOL)
-            g_old = [g(t0, y) for g, _d, _w in ev]
-            hit = None
-            while solver.status == "running":
-                solver.step()
-                if solver.status == "failed":
-                    raise RuntimeError("LSODA failed")
-                ta, tb, yb = solver.t_old, solver.t, solver.y
-                sol = None
-                first = None
-                g_new = []
-                for j, (g, d, what) in enumerate(ev):
-                    gb = g(tb, yb)
-                    g_new.append(gb)
-                    if (d > 0 and g_old[j] < 0.0 <= gb) or (d < 0 and g_old[j] > 0.0 >= gb):
-                        sol = sol or solver.dense_output()
-                        ga = g(ta, sol(ta))
-                        te = ta if (ga < 0.0) == (gb < 0.0) else brentq(lambda s: g(s, sol(s)), ta, tb, xtol=1e-15)
-                        if first is None or te < first[0]:
-                            first = (te, j)
-                end = first[0] if first else tb
-                while outs and outs[0] <= end:
-                    tk = outs.pop(0)
-                    if tk == tb and first is None:
-                        record(tk, yb.copy(), z)
-                    else:
-                        sol = sol or solver.dense_output()
-                        record(tk, sol(tk), z)
-                if first is not None:
-                    sol = sol or solver.dense_output()
-                    hit = first
-                    break
-                g_old = g_new
+            y, t0, hit = march(f, ev, t0, y, t1, outs, lambda tk, yk, z=z: record(tk, yk, z), RTOL, ATOL)
             if hit is None:
-                return solver.y.copy(), z
-            t0 = hit[0]
-            y = sol(t0)
-            z = self.switch(z, ev[hit[1]][2], y)
+                return y, z
+            z = self.switch(z, ev[hit][2], y)
             self.check_consistent(y, z, t0)
             if t0 >= t1:
                 return y, z

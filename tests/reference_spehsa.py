@@ -48,8 +48,9 @@ monolithic model of absorber plus vehicle, tests/test_coupling.py).
 import math
 
 import numpy as np
-from scipy.integrate import LSODA, Radau, quad
-from scipy.optimize import brentq
+from scipy.integrate import quad
+
+from reference_events import march
 
 #: README parameter table (motorcycle set), written out by hand
 DEFAULTS = {
@@ -97,70 +98,13 @@ def eq5_damping(p, R_c, omega=0.0):
             / (p["eta_pp"] * p["eta_ec"] * p["eta_mul"] * (R * R + (p["L_i"] * omega) ** 2)))
 
 
-class _Stalled(Exception):
-    pass
-
-
-_SOLVERS = {"LSODA": LSODA, "Radau": Radau}
-
-
-def _march(rhs, jac, events, t0, y0, t1, outs, record, method=METHOD, rtol=RTOL, atol=ATOL):
-    """Integrate one regime from t0 towards t1 until its first event.
-
-    ``events``: [(g, direction, what)]: an event fires where g crosses zero in its
-    direction (g(t0) on the far side of zero does not count: a switch just made).
-    ``record(t, y)`` is called at each time of ``outs`` (ascending) reached before the
-    event; those times are removed from ``outs``. Returns (y, t, index of the event
-    or None at t1). Should LSODA stall (it can, at rtol 1e-11, on the stiff current),
-    the regime is integrated again with Radau."""
-    budget = [20000 if method == "LSODA" else 10 ** 9]
-
-    def counted(t, yy):
-        budget[0] -= 1
-        if budget[0] < 0:
-            raise _Stalled
-        return rhs(t, yy)
-    pending = list(outs)
-    try:
-        solver = _SOLVERS[method](counted, t0, y0, t1, rtol=rtol, atol=atol, jac=jac)
-        g_old = [g(t0, y0) for g, _d, _w in events]
-        while solver.status == "running":
-            msg = solver.step()
-            if solver.status == "failed":
-                raise RuntimeError(f"{method}: {msg}")
-            ta, tb, yb = solver.t_old, solver.t, solver.y
-            sol = None
-            first = None
-            g_new = []
-            for j, (g, direction, _what) in enumerate(events):
-                gb = g(tb, yb)
-                g_new.append(gb)
-                if (direction > 0 and g_old[j] < 0.0 <= gb) or (direction < 0 and g_old[j] > 0.0 >= gb):
-                    sol = sol or solver.dense_output()
-                    ga = g(ta, sol(ta))
-                    if (ga < 0.0) == (gb < 0.0):   # the interpolant already past it at ta
-                        te = ta
-                    else:
-                        te = brentq(lambda s: g(s, sol(s)), ta, tb, xtol=1e-15, rtol=1e-15)
-                    if first is None or te < first[0]:
-                        first = (te, j)
-            end = first[0] if first else tb
-            while pending and pending[0] <= end:
-                tk = pending.pop(0)
-                if tk == tb and first is None:
-                    record(tk, yb.copy())
-                else:
-                    sol = sol or solver.dense_output()
-                    record(tk, sol(tk))
-            if first is not None:
-                outs[:] = pending
-                sol = sol or solver.dense_output()
-                return sol(first[0]), first[0], first[1]
-            g_old = g_new
-        outs[:] = pending
-        return solver.y.copy(), solver.t, None
-    except _Stalled:
-        return _march(rhs, jac, events, t0, y0, t1, outs, record, "Radau", rtol, atol)
+def _march(rhs, jac, events, t0, y0, t1, outs, record, rtol=RTOL, atol=ATOL):
+    """Integrate one regime from t0 towards t1 until its first event
+    (``reference_events.march``: same arguments and result). Should LSODA stall (it
+    can, at rtol 1e-11, on the stiff current), the regime is integrated again with
+    Radau."""
+    return march(rhs, events, t0, y0, t1, outs, record, rtol, atol, jac=jac, method=METHOD, event_rtol=1e-15,
+                 max_evals=20000 if METHOD == "LSODA" else None, fallback="Radau")
 
 
 def _sign(*values):
