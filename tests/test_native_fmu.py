@@ -729,12 +729,14 @@ def _stroke_inputs(k, h=1e-3):
 
 
 #: per model, for the state tests: the start values of the run, its inputs at step k,
-#: the outputs compared
+#: the outputs compared, and a second instance's different start values
 STATE_RUNS = {
     "BatteryCircuit": dict(init={"soc0": 0.999}, inputs=_battery_inputs,
-                           outs=("v_bus", "soc", "E_in", "E_loss", "E_stored", "i_dump")),
+                           outs=("v_bus", "soc", "E_in", "E_loss", "E_stored", "i_dump"),
+                           other_init={"C_bus": 0.5}),
     "SpEhsa": dict(init={"load_mode": 1}, inputs=_stroke_inputs,
-                   outs=("F", "F_stop", "d_belt", "omega_gen", "i_gen", "E_mech", "E_elec", "E_loss")),
+                   outs=("F", "F_stop", "d_belt", "omega_gen", "i_gen", "E_mech", "E_elec", "E_loss"),
+                   other_init={"load_mode": 1, "backlash": 0.002}),
 }
 
 
@@ -764,6 +766,18 @@ def test_refused_step_leaves_the_state_as_it_was(model, fmi):
     h.step(0.0, 1e-3)
     assert h.get_many(run["outs"]) == expect
     h.free()
+
+
+def _drive(h, k0, k1, model, h_step=1e-3):
+    """doStep(k h, h) for k0 <= k < k1 on the model's STATE_RUNS inputs; the compared
+    outputs after each step."""
+    run = STATE_RUNS[model]
+    out = []
+    for k in range(k0, k1):
+        h.set(**run["inputs"](k))
+        h.step(k * h_step, h_step)
+        out.append(h.get_many(run["outs"]))
+    return out
 
 
 def test_foreign_or_damaged_state_is_refused(model):
