@@ -12,6 +12,7 @@ import numpy as np
 from fmu_src.battery import coupling
 from fmu_src.sp_ehsa import drivetrain, generator
 from fmu_src.sp_ehsa.params import parameter_set
+from harness.absorber import driven_gain, friction_force
 from harness.motion import Sine
 from harness.pair import run_pair
 
@@ -62,15 +63,10 @@ def bus_resistance(bp):
     return bp["R_s"] + bp["R_0"]
 
 
-def friction_force(p):
-    """Coulomb friction seen at the stroke [N]: T_cu B (power flowing into the train)."""
-    return p["T_cu"] * drivetrain.torque_gain(p, drivetrain.stage_factors(p, True, int(p["efficiency_model"])))
-
-
 def electrical_slope(p, R_bus):
     """Active-zone slope [N.s/m] of an ideal bridge onto a source behind R_bus [Ohm]:
     B K_i K_gen G / (R_i + R_bus) (power flowing into the train)."""
-    B = drivetrain.torque_gain(p, drivetrain.stage_factors(p, True, int(p["efficiency_model"])))
+    B = driven_gain(p)
     G = drivetrain.gear_ratio(p["r_pp"], p["k_ec"], p["k_mul"])
     return B * p["K_i"] * p["K_gen"] * G / (p["R_i"] + R_bus)
 

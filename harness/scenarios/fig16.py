@@ -24,9 +24,9 @@ import numpy as np
 
 from fmu_src.sp_ehsa.params import DEFAULTS as SPEHSA_DEFAULTS
 from harness import options, plots, sweep, system
+from harness.absorber import friction_force
 from harness.drive import drive
 from harness.experiments import bump, road
-from harness.experiments.battery import friction_force
 from harness.motion import OFFSET, Sine
 from harness.report import FAILED, Section
 from harness.tables import write_csv

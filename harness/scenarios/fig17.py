@@ -26,8 +26,8 @@ from fmu_src.sp_ehsa import drivetrain
 from fmu_src.sp_ehsa.params import DEFAULTS as SPEHSA_DEFAULTS
 from fmu_src.vehicle.params import DEFAULTS as VEHICLE
 from harness import iso2631, options, plots, sweep, system
+from harness.absorber import friction_force
 from harness.errors import UserError
-from harness.experiments.battery import friction_force
 from harness.report import FAILED, Section
 from harness.tables import write_csv
 from harness.units import kmh_to_ms

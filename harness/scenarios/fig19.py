@@ -23,11 +23,12 @@ centred at 0.06 m (the paper's Section VI study has no end stop either).
 from fmu_src.battery import ocv
 from fmu_src.battery.params import DEFAULTS as BATTERY_DEFAULTS
 from harness import options, plots
+from harness.absorber import friction_force
 from harness.errors import UserError
 from harness.experiments.battery import (AMPLITUDE, CUT, CUT_T, FIXED_SETPOINT, FREQUENCY, H, H_REF, LONG, NO_DUMP,
                                          OFFSET, RIGID_BELT, STEP_UNITS, STROKE, bus_resistance, closure,
                                          coupling_condition, cutoff_time, damping_around_cutoff, electrical_slope,
-                                         falls_monotonically, friction_force, half_cycle_means, run_cutoff,
+                                         falls_monotonically, half_cycle_means, run_cutoff,
                                          run_long, run_states, spehsa_params, spread, state_marks, step_pairs,
                                          value_at)
 from harness.report import Section

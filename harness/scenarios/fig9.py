@@ -18,8 +18,9 @@ import time
 
 import numpy as np
 
-from fmu_src.sp_ehsa import drivetrain, generator
+from fmu_src.sp_ehsa import generator
 from harness import bench, options, plots, sweep
+from harness.absorber import friction_force
 from harness.errors import UserError
 from harness.report import FAILED, Section
 from harness.tables import write_csv
@@ -107,8 +108,7 @@ def run(args, out):
         sec.add(f"c at {A * 1e3:g} mm {f:g} Hz, {R:g} ohm: fitted vs eq. (5)", r["c_eq5"], r["c_fit"], "N.s/m",
                 tol=TOL_PCT, note=f"paper column: eq. (5) with our parameters; energy-equivalent "
                                   f"{r['c_energy']:.0f} N.s/m (friction included); F_peak {r['F_peak']:.1f} N")
-    p_fwd = drivetrain.stage_factors(params, True, int(params["efficiency_model"]))
-    F_fric = params["T_cu"] * drivetrain.torque_gain(params, p_fwd)
+    F_fric = friction_force(params)
     sc = key[("short circuit",) + LOOP + (bench.SHORT_CIRCUIT,)]
     oc = key[("open circuit",) + LOOP + (bench.OPEN_CIRCUIT,)]
     if sweep.failed(sc):
