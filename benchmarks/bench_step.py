@@ -40,7 +40,6 @@ import argparse
 import gc
 import importlib
 import importlib.util
-import math
 import os
 import re
 import shutil
@@ -56,13 +55,14 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from harness.motion import OFFSET, Sine, chord_hold  # noqa: E402  (m, mid-stroke; the stroke hold)
+
 TRIVIAL_SCRIPT = ROOT / "benchmarks" / "trivial" / "Trivial.py"
 SPEHSA_FMU = ROOT / "fmus" / "SpEhsa.fmu"
 
 H = 1e-3            # communication step [s]
 AMPLITUDE = 0.010   # m
 FREQUENCY = 1.0     # Hz
-OFFSET = 0.020      # m, mid-stroke
 PERIOD = int(round(1.0 / (FREQUENCY * H)))   # steps per period (1000)
 R_LOAD = 5.0        # ohm, load_mode 1
 V_BUS = 12.0        # V (unused in load_mode 0 and 1)
@@ -73,10 +73,10 @@ LOAD_MODES = (0, 1)
 # ---------------------------------------------------------------------- inputs
 def stroke_samples(n=PERIOD):
     """One period of (x_k, v_k) as Python floats: x at the communication points, v the
-    chord slope to the next point (the first-order hold reproduces the sine there)."""
-    w = 2.0 * math.pi * FREQUENCY
-    x = [OFFSET + AMPLITUDE * math.sin(w * k * H) for k in range(n + 1)]
-    return [(x[k], (x[k + 1] - x[k]) / H) for k in range(n)]
+    chord slope to the next point (the harness's stroke hold, ``harness.motion.chord_hold``:
+    the first-order hold reproduces the sine there)."""
+    _t, x, v = chord_hold(Sine(AMPLITUDE, FREQUENCY, OFFSET), n * H, H)
+    return list(zip(x[:-1].tolist(), v.tolist()))
 
 
 # ---------------------------------------------------------------------- builds
