@@ -1,15 +1,18 @@
 """Motorcycle.step writes out its common case (one piece, no regime change, no stop) with
 copies of _kinematics, the tyre half of regime() and _outputs() (vehicle/model.py says
-why: 8 % of the step). Here the same runs go through step() and through the readable
+why: 10 % of the step). Here the same steps go through step() and through the readable
 composition of those single definitions, and every attribute agrees bit for bit after
-every step: bumps with contact loss and stops in both rear modes, a rough road with
-tangent slopes (road jumps), steps longer than h_max."""
+every step: from a grid of start states that covers every regime key, and over runs
+(bumps with contact loss and stops in both rear modes, a rough road with tangent slopes
+(road jumps), steps longer than h_max)."""
 
 import math
 
 import pytest
 
+from fmu_src.fmi.table import defaults
 from fmu_src.vehicle.model import Motorcycle
+from fmu_src.vehicle.params import TABLE
 
 from test_state_declarations import CACHES, _image, _vehicle_runs
 
@@ -57,3 +60,65 @@ def test_the_written_out_step_is_the_composition_of_the_rules(run):
         assert a == b, (k, sorted(n for n in a if a[n] != b.get(n)))
         fused += not (key[3] or key[5])
     assert fused > len(steps) // 4, "the runs hardly take the written-out path"
+
+
+def _grid_cases(m):
+    """(y, u, old) start states on a grid that puts the model in every regime: each tyre
+    off the road (deflection < 0), deflected but pulling (its force < 0) or pushing;
+    the fork and the shock below 0, inside or past their travel, each moving in,
+    out or inside the dead band v_eps (where ``old`` decides the direction)."""
+    st, p = m.st, m.p
+
+    def tyre(d0, k, c):
+        return ((-d0 - 0.005, 0.1), (0.001 - d0, -2.0 * k * 0.001 / c), (0.0, 0.1))
+
+    def stroke(sag, lim):
+        rates = (0.3, -0.3, 0.5 * m.eps)
+        return [(s - sag, v) for s in (-0.004, sag, lim + 0.004) for v in rates]
+
+    fronts = tyre(st.d_tyre_front0, m.kf, m.cf)
+    rears = tyre(st.d_tyre_rear0, m.kr, m.cr)
+    forks = stroke(p["sag_front"], m.T)
+    shocks = stroke(p["sag_rear"], m.S)
+    k = 0
+    for ef, vf in fronts:
+        for er, vr in rears:
+            for es, vs in forks:
+                for ex, vx in shocks:
+                    k += 1
+                    zf, zr = 0.01 * (k % 3), -0.004 * (k % 2)
+                    dzf, dzr = 0.2 * (k % 5 - 2), 0.1 * (k % 3 - 1)
+                    y = (ef, vf, er, vr, es, vs, ex, vx, zf, zr)
+                    old = (1, 1, (-1) ** k, 0, (-1) ** (k // 2), 0)
+                    yield y, (dzf, dzr, 150.0 * (k % 7 - 3), 1.0), old
+
+
+@pytest.mark.parametrize("veh", [{"rear_damper": 1, "rear_stops": 1}, {"rear_damper": 0, "rear_stops": 1}],
+                         ids=["oil", "F_shock"])
+def test_the_written_out_step_agrees_on_a_grid_of_every_regime(veh):
+    """Start states set on a grid (tyres off / pulling / pushing, strokes past either stop
+    or inside, rates either way or in the dead band), then one step of each kind --
+    no road jump or a jump of the road heights and rates, one piece or several --
+    through step() and through the composition: bit for bit, and every regime key the
+    model can take is a start state of the grid."""
+    p = {**defaults(TABLE), **veh}
+    fast, readable = Motorcycle(p), Readable(p)
+    skip = CACHES[Motorcycle]
+    keys = set()
+    for k, (y, u, old) in enumerate(_grid_cases(fast)):
+        for m in (fast, readable):
+            m.y, m.u = y, u
+            m._kin = m._kinematics(y)
+            m.key = m.regime(m._kin, old)
+        keys.add(fast.key)
+        h = (5e-4, 1e-3, 5e-3)[k % 3]          # (5e-3 > h_max: several pieces)
+        jump = k % 4 == 0
+        a = (y[8] + (1e-3 if jump else 0.0), y[9], u[0] + (0.05 if jump else 0.0), u[1], u[2], h)
+        assert fast.step(*a) == readable.step(*a)
+        ia, ib = _image(fast, skip), _image(readable, skip)
+        assert ia == ib, (k, sorted(n for n in ia if ia[n] != ib.get(n)))
+    fdirs = (1, -1) if fast.f_asym else (1,)
+    rdirs = (1, -1) if fast.r_asym else (1,)
+    every = {(tf, tr, fd, fs, rd, rs) for tf in (0, 1) for tr in (0, 1) for fd in fdirs for fs in (-1, 0, 1)
+             for rd in rdirs for rs in (-1, 0, 1)}
+    assert keys == every, sorted(every - keys)

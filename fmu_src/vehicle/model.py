@@ -32,11 +32,14 @@ piece, no regime change, no stop): _advance and its halving take over otherwise.
 ``a_body`` and ``P`` are worked out on first read after a step (hosts read few outputs).
 
 The written-out common case copies _kinematics, the tyre half of regime() and _outputs()
-into step(): composed of those methods instead, the step costs 8 % more (callgrind,
-benchmarks/bench_vehicle.py: 79.2 k against 73.0 k Ir per step on a class B road with the
-oil damper). tests/test_vehicle_fast_path.py checks step() against that composition bit
-for bit over bumps with contact loss and stops, random roads and long steps: a change to
-one of the three rules must be made in step() too, and that test says where it was not.
+into step(): composed of those methods instead, the step costs 10 % more (callgrind,
+benchmarks/bench_vehicle.py, class B road at 60 km/h: 81.4 k against 74.3 k Ir per step
+with the oil damper, 72.4 k against 65.7 k with F_shock). tests/test_vehicle_fast_path.py
+checks step() against that composition bit for bit, on a grid of start states that takes
+every regime key (tyres off, pulling or pushing; strokes past either stop or inside,
+moving either way or in the dead band) and over bumps with contact loss and stops, random
+roads and long steps: a change to one of the three rules must be made in step() too, and
+that test says where it was not.
 """
 
 import math
