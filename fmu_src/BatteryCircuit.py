@@ -11,7 +11,7 @@ over the last step, E_* are integrals since the start.
 from pythonfmu.default_experiment import DefaultExperiment
 
 from fmu_src.battery import coupling
-from fmu_src.battery.circuit import Circuit, circuit_state_names
+from fmu_src.battery.circuit import Circuit
 from fmu_src.battery.params import TABLE, cross_check
 from fmu_src.fmi import state as fmu_state
 from fmu_src.fmi.envelope import Bound
@@ -103,7 +103,7 @@ class BatteryCircuit(PhysicsSlave):
     version = "0.1.0"
     TABLE = TABLE
     VARIABLES = VARIABLES
-    STATE = circuit_state_names()
+    STATE = Circuit.STATE
     ENVELOPE = ENVELOPE
     SUBSTEP = "h_int"
     # model-description metadata (harness/model_description.py writes it; each claim is

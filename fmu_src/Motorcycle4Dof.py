@@ -14,12 +14,11 @@ from pythonfmu.enums import Fmi2Status
 from fmu_src.fmi import state as fmu_state
 from fmu_src.fmi.envelope import Bound
 from fmu_src.fmi.slave import MAX_SUBSTEPS, TIME_RTOL, PhysicsSlave, Var
-from fmu_src.vehicle.model import Motorcycle, model_state_names
+from fmu_src.vehicle.model import Motorcycle
 from fmu_src.vehicle.params import TABLE
 from fmu_src.vehicle.statics import Statics, check, damping_ratio_front, damping_ratio_rear
 
 INPUTS = ("z_road_front", "z_road_rear", "dz_road_front", "dz_road_rear", "F_shock")
-TUPLES = ("y", "s", "u", "key", "_kin")
 _INF = math.inf
 #: input envelope: road heights [m], road rates [m/s], absorber force [N]
 Z_ROAD_MAX, DZ_ROAD_MAX, F_SHOCK_MAX = 10.0, 100.0, 1.0e6
@@ -187,7 +186,7 @@ class Motorcycle4Dof(PhysicsSlave):
     version = "0.1.0"
     TABLE = TABLE
     VARIABLES = VARIABLES
-    STATE = model_state_names()
+    STATE = Motorcycle.STATE
     ENVELOPE = ENVELOPE
     SUBSTEP = "h_max"
     # model-description metadata (harness/model_description.py writes it; each claim is
@@ -226,12 +225,6 @@ class Motorcycle4Dof(PhysicsSlave):
         E = m.E
         scale = sum(abs(x) for x in E.values()) + abs(m.mechanical_energy())
         return fmu_state.check_books(E, ("front", "rear", "tyre", "stop"), m.energy_residual(), scale, 1e-2)
-
-    def adopt_state(self, physics):
-        # a deserialised state has lists where the model keeps tuples
-        for name in TUPLES:
-            setattr(physics, name, tuple(getattr(physics, name)))
-        return physics
 
     def check_parameters(self, params):
         if any(p.check(params[p.name]) for p in TABLE):

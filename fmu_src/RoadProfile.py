@@ -15,7 +15,7 @@ from fmu_src.fmi.envelope import Bound
 from fmu_src.fmi.slave import PhysicsSlave, Var
 from fmu_src.road import iso8608
 from fmu_src.road.params import TABLE
-from fmu_src.road.profile import MAX_GRID, Road, grid_size, state_names
+from fmu_src.road.profile import MAX_GRID, Road, grid_size
 
 
 def _ph(attr):
@@ -79,7 +79,7 @@ class RoadProfile(PhysicsSlave):
     version = "0.1.0"
     TABLE = TABLE
     VARIABLES = VARIABLES
-    STATE = state_names()
+    STATE = Road.STATE
     ENVELOPE = ENVELOPE
     # model-description metadata (harness/model_description.py writes it; each claim is
     # checked by experiment in tests/test_model_description.py).

@@ -1,7 +1,9 @@
 """The state each physics class declares for FMU get/set state is the state its steps write.
 
-A slave saves ``getattr(physics, name)`` for each declared name and restores it with
-``setattr`` on a freshly built object. An attribute a step writes that is not declared
+Each physics class declares its state once (``STATE``) and its slave saves that:
+``getattr(physics, name)`` for each declared name, through the JSON of the state blob,
+restored with ``setattr`` on a freshly built object (``fmi.state.like`` puts the blob's
+lists back into the physics' tuples). An attribute a step writes that is not declared
 is lost on restore, silently until a round trip happens to pass through a state where it
 matters. So for every physics class, over runs through its regimes:
 
@@ -9,23 +11,27 @@ matters. So for every physics class, over runs through its regimes:
   one) is declared, or is named below as not state with the reason;
 - every declared name is readable and is written by a step or set at (re)start;
 - the declaration is enough: a fresh object given the declared state of one half-way
-  through a run continues it bit for bit, every attribute (the caches apart) equal
-  every 20 steps and at the end.
+  through a run, as the blob's bytes carry it, continues it bit for bit, every attribute
+  (the caches apart) equal every 20 steps and at the end;
+- each slave saves what its physics class declares.
 """
 
-import copy
 import math
 
 import pytest
 
-from fmu_src.battery.circuit import Circuit, circuit_state_names
+from fmu_src.BatteryCircuit import BatteryCircuit
+from fmu_src.Motorcycle4Dof import Motorcycle4Dof
+from fmu_src.RoadProfile import RoadProfile
+from fmu_src.battery.circuit import Circuit
 from fmu_src.battery.params import DEFAULTS as BATTERY
+from fmu_src.fmi import state as fmu_state
 from fmu_src.fmi.table import defaults
 from fmu_src.road.params import TABLE as ROAD_TABLE
-from fmu_src.road.profile import Road, state_names
+from fmu_src.road.profile import Road
 from fmu_src.sp_ehsa.absorber import ENERGY_TERMS, Absorber, absorber_state_names
 from fmu_src.sp_ehsa.params import parameter_set
-from fmu_src.vehicle.model import Motorcycle, model_state_names
+from fmu_src.vehicle.model import Motorcycle
 from fmu_src.vehicle.params import TABLE as VEHICLE_TABLE
 
 #: attributes a step writes that are not state, per class, each with the reason
@@ -158,8 +164,8 @@ def _road_runs():
     return runs
 
 
-DECLARED = {Motorcycle: model_state_names(), Absorber: absorber_state_names(),
-            Circuit: circuit_state_names(), Road: state_names()}
+DECLARED = {Motorcycle: Motorcycle.STATE, Absorber: absorber_state_names(), Circuit: Circuit.STATE,
+            Road: Road.STATE}
 RUNS = {Motorcycle: _vehicle_runs, Absorber: _absorber_runs, Circuit: _circuit_runs, Road: _road_runs}
 CLASSES = list(RUNS)
 
@@ -225,8 +231,9 @@ def test_the_declared_state_continues_a_run_bit_for_bit(cls):
         for step in steps[:half]:
             step(a)
         b = cls(p)
+        blob = fmu_state.from_bytes(fmu_state.to_bytes({n: getattr(a, n) for n in DECLARED[cls]}))
         for name in DECLARED[cls]:
-            setattr(b, name, copy.deepcopy(getattr(a, name)))
+            setattr(b, name, fmu_state.like(getattr(b, name), blob[name]))
         rest = steps[half:]
         for k, step in enumerate(rest):
             step(a)
@@ -239,6 +246,12 @@ def test_the_declared_state_continues_a_run_bit_for_bit(cls):
         seen.append(a)
     # the runs reach what they are there for (else the comparison proves less)
     COVERED[cls](seen)
+
+
+@pytest.mark.parametrize("slave, cls", [(Motorcycle4Dof, Motorcycle), (BatteryCircuit, Circuit),
+                                        (RoadProfile, Road)], ids=["Motorcycle4Dof", "BatteryCircuit", "RoadProfile"])
+def test_each_slave_saves_the_state_its_physics_class_declares(slave, cls):
+    assert slave.STATE is cls.STATE
 
 
 COVERED = {

@@ -33,6 +33,12 @@ CACHE_LIMIT = 256
 class Circuit:
     """One battery circuit. ``p`` is a validated parameter mapping (see params.TABLE)."""
 
+    #: the attributes FMU get/set state saves and restores: what a step writes, the
+    #: caches and the scratch of one step apart (tests/test_state_declarations.py holds
+    #: it to that; native/battery's state mirrors it, tests/test_native_battery.py)
+    STATE = ("t", "v", "v1", "soc", "i_in", "closed", "aux_on", "V_set", "cutoffs", "steps", "soc_out",
+             "E", "E_stored0", "P", "U", "v_t", "i_c", "i_b", "i_aux", "i_dump", "dump_mode")
+
     def __init__(self, p):
         self.p = dict(p)
         self._derive()
@@ -274,6 +280,6 @@ def _dot(row, z):
 
 
 def circuit_state_names():
-    """Attributes that make up the full internal state (for FMU get/set state)."""
-    return ("t", "v", "v1", "soc", "i_in", "closed", "aux_on", "V_set", "cutoffs", "steps", "soc_out",
-            "E", "E_stored0", "P", "U", "v_t", "i_c", "i_b", "i_aux", "i_dump", "dump_mode")
+    """``Circuit.STATE``, the attributes FMU get/set state saves (by the name the C
+    mirror's tests read it)."""
+    return Circuit.STATE

@@ -10,7 +10,9 @@ A slave subclasses ``PhysicsSlave`` and provides:
 - ``physics_step(t, h)``: advance it; return a list of warning texts;
 - ``check_inputs()``: None or a one-line reason naming a bad input (by default each
   input against its declared range);
-- ``STATE``: attribute names of the physics object that make up its state;
+- ``STATE``: attribute names of the physics object that make up its state (the physics
+  class declares them, e.g. ``Motorcycle.STATE``; a blob's lists come back in the
+  containers the physics holds, ``fmi.state.like``);
 - ``ENVELOPE``: ``fmi.envelope.Bound`` records, the physical envelope of the state;
 - ``SUBSTEP``: the name of the parameter that bounds the internal substep, if any
   (a communication step needing more than ``MAX_SUBSTEPS`` of them is refused).
@@ -477,13 +479,13 @@ class PhysicsSlave(Fmi2Slave):
         finally:
             for n, value in saved_inputs.items():
                 setattr(self, n, value)
+        held = {name: getattr(fresh, name) for name in self.STATE}
         for name in self.STATE:
-            r = fmu_state.check_like(name, getattr(fresh, name), phys[name])
+            r = fmu_state.check_like(name, held[name], phys[name])
             if r:
                 return r, None
         for name in self.STATE:
-            setattr(fresh, name, _copy(phys[name]))
-        fresh = self.adopt_state(fresh)
+            setattr(fresh, name, fmu_state.like(held[name], phys[name]))
         live = self.physics, self._bounds
         try:
             self.physics = fresh
@@ -502,11 +504,6 @@ class PhysicsSlave(Fmi2Slave):
         """Hook: None, or why a physics object built from a blob is not a state this
         model can reach (negative losses, energy books that do not close)."""
         return None
-
-    def adopt_state(self, physics):
-        """Hook: adjust a physics object whose STATE attributes came from a blob (e.g.
-        lists back to tuples); returns it."""
-        return physics
 
     # pythonfmu calls these on the class (static): they must never raise
     @staticmethod

@@ -110,6 +110,20 @@ def check_like(name, template, value):
     return None if ok else f"state {name} = {value!r} has the wrong type"
 
 
+def like(template, value):
+    """``value``, which ``check_like(name, template, value)`` passed, in the containers
+    of ``template``: the blob's JSON arrays come back as tuples where the physics holds
+    tuples and as lists where it holds lists, so a physics class needs no list of which
+    of its state is which; every container is new (nothing is shared with the blob)."""
+    if isinstance(template, dict):
+        return {k: like(template[k], v) for k, v in value.items()}
+    if isinstance(template, tuple):
+        return tuple(like(t, v) for t, v in zip(template, value))
+    if isinstance(template, list):
+        return [like(t, v) for t, v in zip(template, value)]
+    return value
+
+
 def check_books(energies, nonnegative, residual, scale, rtol):
     """None, or why energy books read from a blob are impossible: a term of
     ``nonnegative`` (names into the mapping ``energies``) below zero, or a ``residual``

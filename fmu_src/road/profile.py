@@ -134,11 +134,6 @@ def surface(p):
     raise ValueError(f"mode = {mode!r} is not one of {sorted(MODES)}")
 
 
-def state_names():
-    """Attributes of ``Road`` that make up its state (for FMU get/set state)."""
-    return ("t0", "t", "s", "z_front", "dz_front", "z_rear", "dz_rear")
-
-
 class Road:
     """The two wheels on the road. ``p`` is a validated parameter mapping (params.TABLE).
 
@@ -146,6 +141,10 @@ class Road:
     road heights under the wheels, dz_front, dz_rear [m/s] their exact time
     derivatives (slope times V).
     """
+
+    #: the attributes FMU get/set state saves and restores: what a step writes
+    #: (tests/test_state_declarations.py holds it to that)
+    STATE = ("t0", "t", "s", "z_front", "dz_front", "z_rear", "dz_rear")
 
     def __init__(self, p, t0=0.0):
         self.p = dict(p)

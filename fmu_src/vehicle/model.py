@@ -122,6 +122,12 @@ class Motorcycle:
     regime; ``_kin`` (kinematics()) and the outputs ``s`` = (q, q', z_rf, z_rr),
     ``a_body`` and ``P`` follow from them."""
 
+    #: the attributes FMU get/set state saves and restores: what a step writes, the
+    #: caches apart (tests/test_state_declarations.py holds it to that). ``s``,
+    #: ``a_body`` and ``P`` are the properties, saved as worked out.
+    STATE = ("y", "s", "u", "key", "_kin", "t", "steps", "E", "P", "E_stored0", "a_body", "jumps",
+             "F_tyre_front", "F_tyre_rear")
+
     def __init__(self, p):
         self.p = dict(p)
         self.st = Statics(self.p)
@@ -538,9 +544,3 @@ class Motorcycle:
             return 0.0
         c = self.p["c_oil_comp"] if self.key[4] > 0 else self.p["c_oil_ext"]
         return c * self._kin[7]
-
-
-def model_state_names():
-    """Attributes that make up the full internal state (for FMU get/set state)."""
-    return ("y", "s", "u", "key", "_kin", "t", "steps", "E", "P", "E_stored0", "a_body", "jumps",
-            "F_tyre_front", "F_tyre_rear")
