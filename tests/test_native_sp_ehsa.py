@@ -419,6 +419,11 @@ CASES = {
     "R_load switching with steps longer than h_max (2.5 ms)": (
         PROTO(), [(with_R(sine(0.01, 2.0), lambda t: (3.0, 8.0)[int(t / 0.04) % 2]), 2.5e-3, 1.0)],
         lambda a, m: a.E_elec > 0 and a.steps == 400),
+    "R_load switching to an open circuit (the power-balance books of a stiff piece)": (
+        P(load_mode=1), [(with_R(sine(0.01, 2.0), lambda t: (5.0, 1e9)[int(t / 0.01) % 2]), 1e-3, 0.2)],
+        lambda a, m: 0 < a.E_elec < a.E_mech),
+    "open-circuit compression, 3 Ohm extension (the load switches at each reversal)": (
+        P(R_comp=1e9, c_c=2e5), [(sine(0.02, 10.0), 1e-3, 0.2)], lambda a, m: 0 < a.E_elec < a.E_mech),
     "K_i above K_gen (machine loss), viscous friction": (
         P(K_i=0.11, f_vi=2e-5), [(sine(0.01, 2.0), 1e-3, 0.5)], lambda a, m: a.E_machine > 0),
     "no friction (T_cu = f_vi = 0)": (

@@ -105,6 +105,8 @@ static void derive(Absorber *a) {
     a->stroke = p->stroke;
     a->h_max = p->h_max;
     a->Ri = p->R_i;
+    a->Li = p->L_i;
+    a->stiff_hh = 0.5 * ABSORBER_STIFF_PIECE * p->L_i;
     a->dK = p->K_i - p->K_gen;
     a->has_fric = p->T_cu != 0.0 || p->f_vi != 0.0;
     a->output_mode = p->output_mode;
@@ -508,6 +510,16 @@ static int advance(Absorber *a, double h, int depth, int switched, double *impul
         s->E[TERM_diode] += a->Vd * ai;
         s->E[TERM_elec] += s->v_bus * ai;
         s->P_elec_inst = s->v_bus * fabs(i1);
+    } else if (up->R * hh > a->stiff_hh) {
+        /* more than STIFF_PIECE electrical time constants: the loop's power balance
+         * (converted energy less the inductance's gain), not the trapezoid of i^2,
+         * which books R h/2 i0^2 for a current far from quasi-static (absorber._advance) */
+        double eR = a->KgG * hh * (u * i + u1 * i1) + 0.5 * a->Li * (i * i - i1 * i1);
+        if (eR > 0.0) {
+            s->E[TERM_copper] += eR * (a->Ri / up->R);
+            s->E[TERM_elec] += eR * (up->RmRi / up->R);
+        }
+        s->P_elec_inst = up->RmRi * i1 * i1;
     } else {
         s->E[TERM_copper] += a->Ri * ii;
         s->E[TERM_elec] += up->RmRi * ii;

@@ -56,6 +56,10 @@
 /* absorber.MAX_DEPTH: regime changes located to h / 2**MAX_DEPTH */
 #define ABSORBER_MAX_DEPTH 7
 
+/* absorber.STIFF_PIECE: a piece longer than this many electrical time constants books
+ * its resistive energy from the loop's power balance (absorber._advance) */
+#define ABSORBER_STIFF_PIECE 1.0
+
 /* regime codes, absorber._make_code: pol + 2 (band+1) + 6 fwd + 12 (cond+1) + 36 (bz+1) */
 #define ABSORBER_N_CODES 108
 
@@ -153,6 +157,8 @@ typedef struct {
     double stroke;
     double h_max;
     double Ri;              /* R_i */
+    double Li;              /* L_i */
+    double stiff_hh;        /* STIFF_PIECE L_i / 2 */
     double dK;              /* K_i - K_gen */
     double Ki;              /* K_i */
     AbsorberState s;

@@ -1,0 +1,211 @@
+"""No energy from nothing at the corners of the parameter box (SpEhsa, BatteryCircuit).
+
+The slaves are driven in this process (the Python classes the FMUs carry, through the
+same doStep glue: envelope refusals included) with every electrical parameter at a
+corner of its documented range or at its default, switching loads and buses, and the
+steps and substeps a host may choose. What must hold after every accepted step:
+
+- SpEhsa: ``E_elec + E_stored <= E_mech + tol``: the energy delivered never exceeds the
+  work put in plus the energy stored at the start (E_stored is the change since the
+  start), tol = 1e-9 of the books + 1e-12 J (round-off);
+- the SpEhsa audit ``E_mech - E_elec - E_loss - E_stored`` within ``AUDIT_RTOL`` of the
+  books (the trapezoidal loss books of a piece; 0.1 % at the paper's parameters);
+- BatteryCircuit: ``E_in = E_batt + E_dump + E_aux + E_stored + E_loss`` to 1e-9 of the
+  books (the implicit midpoint rule closes it to round-off), with the input current on
+  and off at any rate.
+
+The corner that broke this before: a load that switches while current flows (R_load from
+5 Ohm to an open circuit, or R_comp = 1e9 Ohm against R_ext = 3 Ohm at each reversal):
+the trapezoid of R i^2 over a piece many electrical time constants long booked
+R h/2 i0^2 for an energy of L_i i0^2/2 (57 kJ delivered for 1.3 J of work). Such a
+piece now books the loop's power balance (``sp_ehsa.absorber.STIFF_PIECE``).
+"""
+
+import math
+
+import pytest
+from hypothesis import HealthCheck, Phase, example, given, settings
+from hypothesis import strategies as st
+
+from fmu_src.BatteryCircuit import BatteryCircuit
+from fmu_src.battery.params import TABLE as BATTERY_TABLE
+from fmu_src.SpEhsa import SpEhsa
+from fmu_src.sp_ehsa.absorber import Absorber
+from fmu_src.sp_ehsa.params import DEFAULTS
+
+SETTINGS = settings(max_examples=40, deadline=None, derandomize=True, database=None,
+                    suppress_health_check=list(HealthCheck), phases=[Phase.explicit, Phase.generate])
+#: round-off margin of the passivity check, as tests/fuzz_runner.py
+ENERGY_RTOL, ENERGY_ATOL = 1e-9, 1e-12
+#: audit bound over the box: the loss books are trapezoidal per piece, and a load that
+#: switches every few steps leaves a transient they over-count (never under: the
+#: passivity check above is the one that matters for energy from nothing)
+AUDIT_RTOL = 0.35
+
+#: corners of the electrical parameters (low end, the paper's value, high end); an
+#: open lower bound (K_gen, K_i, R_comp, R_ext) is taken 1e-3 of the way to the default
+CORNERS = {
+    "K_gen": (1e-4, 0.098, 1.0),
+    "R_i": (0.01, 0.108, 1e4),
+    "L_i": (1e-5, 5e-5, 1.0),
+    "R_comp": (6.8e-6, 6.8, 1e9),
+    "R_ext": (3.01e-6, 3.01, 1e9),
+}
+LOADS = (1e-6, 0.05, 5.0, 1e4, 1e9)
+
+
+def electromechanical_mode(p):
+    """(omega_e h_max, zeta) of the rotor-inductance mode at the smallest loop resistance
+    the load mode allows: omega_e^2 = B K_i K_gen G / (M L_i) (stroke side), zeta =
+    R_min / (2 L_i omega_e); R_min = R_i (+ min(R_comp, R_ext) in load_mode 0; R_load
+    may go to 0 in load_mode 1)."""
+    a = Absorber(p)
+    w2 = max(a.B[f] * p["K_i"] * p["K_gen"] * a.G / (a.M[f] * p["L_i"]) for f in (True, False))
+    we = math.sqrt(w2)
+    R_min = p["R_i"] + (min(p["R_comp"], p["R_ext"]) if p["load_mode"] == 0 else 0.0)
+    return we * p["h_max"], R_min / (2.0 * p["L_i"] * we)
+
+
+@st.composite
+def spehsa_cases(draw):
+    p = {name: draw(st.sampled_from(values)) for name, values in CORNERS.items()}
+    p["K_i"] = draw(st.sampled_from(sorted({p["K_gen"], 1.0})))     # K_i >= K_gen (slave check)
+    p["load_mode"] = draw(st.integers(0, 2))
+    p["h_max"] = draw(st.sampled_from((1e-3, 1e-4)))
+    loads = draw(st.lists(st.sampled_from(LOADS), min_size=1, max_size=3))
+    every = draw(st.integers(1, 10))
+    amp, f = draw(st.sampled_from(((0.01, 2.0), (0.02, 10.0), (0.003, 30.0))))
+    h = draw(st.sampled_from((1e-3, 2e-3, 1e-4)))
+    v_bus = draw(st.sampled_from((0.0, 12.0, 48.0)))
+    return p, loads, every, amp, f, h, v_bus
+
+
+def run_spehsa(p, loads, every, amp, f, h, v_bus, n=100):
+    """Drive the SpEhsa slave with a stroke sine (instantaneous v) and R_load switching
+    through ``loads`` every ``every`` steps; yield the absorber after each accepted step
+    (the run ends at the first refused one)."""
+    s = SpEhsa(instance_name="corners")
+    for k, v in p.items():
+        setattr(s, k, v)
+    s.x, s.v, s.R_load, s.v_bus = 0.02, 0.0, loads[0], v_bus
+    s.setup_experiment(0.0)
+    s.enter_initialization_mode()
+    s.exit_initialization_mode()
+    w = 2.0 * math.pi * f
+    for k in range(n):
+        t = k * h
+        s.x, s.v = 0.02 + amp * math.sin(w * t), amp * w * math.cos(w * t)
+        s.R_load = loads[(k // every) % len(loads)]
+        if not s.do_step(t, h):
+            return
+        yield s.physics
+
+
+def books(a):
+    """(passivity excess, audit residual, scale) of an absorber's energy books [J]."""
+    stored = a.stored_energy() - a.E_stored0
+    loss = a.loss_energy()
+    scale = abs(a.E_mech) + a.E_elec + abs(loss) + abs(stored)
+    return a.E_elec + stored - a.E_mech, a.E_mech - a.E_elec - loss - stored, scale
+
+
+@SETTINGS
+@given(spehsa_cases())
+@example((dict(DEFAULTS, load_mode=1), (5.0, 1e9), 10, 0.01, 2.0, 1e-3, 12.0))   # the defect below
+def test_spehsa_never_delivers_more_than_it_is_given(case):
+    """E_elec + E_stored <= E_mech (+ round-off) and the audit within AUDIT_RTOL after every
+    accepted step, at the corners of the electrical box with the rotor-inductance mode
+    either overdamped or resolved by the substep (see ``test_underdamped_fast_mode``)."""
+    p, *drive = case
+    params = dict(DEFAULTS, **p)
+    we_h, zeta = electromechanical_mode(params)
+    if not (zeta >= 1.0 or we_h <= 5.0):
+        return          # the region the next test documents
+    for a in run_spehsa(p, *drive):
+        excess, residual, scale = books(a)
+        assert excess <= ENERGY_RTOL * scale + ENERGY_ATOL, (excess, scale, a.E)
+        assert abs(residual) <= AUDIT_RTOL * scale + ENERGY_ATOL, (residual, scale, a.E)
+
+
+@pytest.mark.parametrize("loads", [(5.0, 1e9), (1e-6, 1e9), (1e9, 5.0)])
+def test_a_load_switched_while_current_flows_creates_nothing(loads):
+    """The defect's own case: the paper's parameters in load_mode 1, R_load switching
+    between 5 Ohm and an open circuit every 10 ms. Before: E_elec = 57 kJ for E_mech =
+    1.3 J. Now the books close to 2e-3 of E_mech (measured 1.0e-3 short <-> open, 1e-4
+    5 Ohm <-> open) and E_elec stays below the work."""
+    p = {"load_mode": 1}
+    last = None
+    for last in run_spehsa(p, loads, 10, 0.01, 2.0, 1e-3, 12.0, n=200):
+        excess, residual, scale = books(last)
+        assert excess <= ENERGY_RTOL * scale + ENERGY_ATOL
+    assert last is not None and last.steps == 200
+    assert 0.0 < last.E_elec < last.E_mech
+    assert abs(books(last)[1]) <= 2e-3 * last.E_mech
+
+
+@pytest.mark.xfail(strict=True, reason="still short: an underdamped rotor-inductance mode (K_gen = K_i = 1,"
+                   " R_i = 0.01 Ohm, L_i = 1e-5 H, a near-short load) rings at omega_e h_max = 68, faster"
+                   " than the per-piece books sample it; no joint bound refuses it yet")
+def test_underdamped_fast_mode():
+    """The corner left: the books of a mode that rings many times per substep. With
+    h_max = 2e-4 s (omega_e h_max = 14) the same run holds; at the default 1 ms it
+    delivers 9 % of the books more than it is given."""
+    p = {"K_gen": 1.0, "K_i": 1.0, "R_i": 0.01, "L_i": 1e-5, "R_comp": 1e-6, "load_mode": 1}
+    for a in run_spehsa(p, (1e9, 0.05, 1e4), 7, 0.01, 2.0, 1e-3, 0.0):
+        excess, residual, scale = books(a)
+        assert excess <= ENERGY_RTOL * scale + ENERGY_ATOL, (excess, scale)
+
+
+# ------------------------------------------------------------------ BatteryCircuit
+_BATTERY = [p for p in BATTERY_TABLE if p.kind == "real"]
+
+
+def _corner(p):
+    lo = p.lo * (1.0 + 1e-3) if p.lo_open and p.lo != 0.0 else (1e-3 * p.value if p.lo_open else p.lo)
+    return (lo, p.value, p.hi if math.isfinite(p.hi) else 10.0 * p.value)
+
+
+@st.composite
+def battery_cases(draw):
+    moved = draw(st.lists(st.sampled_from(_BATTERY), min_size=1, max_size=4, unique_by=lambda p: p.name))
+    p = {q.name: draw(st.sampled_from(_corner(q))) for q in moved}
+    p["dump_latch"] = draw(st.integers(0, 1))
+    currents = draw(st.lists(st.sampled_from((0.0, 0.5, 5.0, 60.0, 1000.0)), min_size=1, max_size=3))
+    every = draw(st.integers(1, 20))
+    h = draw(st.sampled_from((1e-3, 1e-4, 5e-3)))
+    return p, currents, every, h
+
+
+@SETTINGS
+@given(battery_cases())
+def test_battery_gives_out_no_more_than_it_takes(case):
+    """BatteryCircuit at the corners of its parameter box (up to four parameters at once
+    at an end of their range), the bridge current switching between 0 and 1 kA: after
+    every accepted step the books balance to round-off and every dissipating book (dump,
+    auxiliary load, resistive loss) is >= 0, so nothing leaves the circuit (battery
+    included) that was not put in or stored in it at the start."""
+    p, currents, every, h = case
+    s = BatteryCircuit(instance_name="corners")
+    for k, v in p.items():
+        setattr(s, k, v)
+    s.i_in = currents[0]
+    s.setup_experiment(0.0)
+    s.enter_initialization_mode()
+    try:
+        s.exit_initialization_mode()
+    except ValueError:
+        return          # a cross-check refused the set (V_rec above V_max, ...): not a run
+    for k in range(200):
+        s.i_in = currents[(k // every) % len(currents)]
+        if not s.do_step(k * h, h):
+            break
+        c = s.physics
+        E = c.E
+        stored = c.stored_energy() - c.E_stored0
+        scale = sum(abs(x) for x in E.values()) + abs(stored) + abs(c.E_stored0)
+        margin = ENERGY_RTOL * scale + ENERGY_ATOL
+        loss = c.loss_energy()
+        total = E["batt"] + E["dump"] + E["aux"] + stored + loss
+        assert abs(E["in"] - total) <= margin, (E, stored)
+        for name in ("in", "dump", "aux", "R_s", "R_0", "R_1"):
+            assert E[name] >= -margin, (name, E)
