@@ -143,13 +143,11 @@ def test_a_load_switched_while_current_flows_creates_nothing(loads):
     assert abs(books(last)[1]) <= 2e-3 * last.E_mech
 
 
-@pytest.mark.xfail(strict=True, reason="still short: an underdamped rotor-inductance mode (K_gen = K_i = 1,"
-                   " R_i = 0.01 Ohm, L_i = 1e-5 H, a near-short load) rings at omega_e h_max = 68, faster"
-                   " than the per-piece books sample it; no joint bound refuses it yet")
 def test_underdamped_fast_mode():
-    """The corner left: the books of a mode that rings many times per substep. With
-    h_max = 2e-4 s (omega_e h_max = 14) the same run holds; at the default 1 ms it
-    delivers 9 % of the books more than it is given."""
+    """The books of a mode that rings many times per substep: K_gen = K_i = 1, R_i = 0.01
+    Ohm, L_i = 1e-5 H, a near-short load, omega_e h_max = 68. The trapezoid of i^2 over
+    such a piece delivered 9 % of the books more than it was given at the default 1 ms;
+    the loop's power balance (``absorber.STIFF_EXCESS``) bounds it now."""
     p = {"K_gen": 1.0, "K_i": 1.0, "R_i": 0.01, "L_i": 1e-5, "R_comp": 1e-6, "load_mode": 1}
     for a in run_spehsa(p, (1e9, 0.05, 1e4), 7, 0.01, 2.0, 1e-3, 0.0):
         excess, residual, scale = books(a)

@@ -28,11 +28,14 @@ from ..numerics.linalg import expm
 
 MAX_DEPTH = 7          # regime changes located to h/128
 CACHE_LIMIT = 512      # step lengths (x R_load in mode 1) whose update matrices are kept
-#: a piece longer than this many electrical time constants L_i/(R_i + R) books its
+#: a piece longer than this many electrical time constants L_i/(R_i + R) may book its
 #: resistive energy from the loop's power balance instead of the trapezoid of i^2 (see
 #: ``_advance``): the trapezoid weighs a decaying current with h/2 where the decay
-#: takes L_i/(R_i + R), so beyond one time constant it over-counts any transient
+#: takes L_i/(R_i + R), so beyond one time constant it can over-count a transient
 STIFF_PIECE = 1.0
+#: ... and where its trapezoid books more than this many times the loop's power balance
+#: (a transient shorter than the piece; a smooth current has the two within 1e-5)
+STIFF_EXCESS = 2.0
 
 
 class Absorber:
@@ -408,20 +411,22 @@ class Absorber:
             self.E_diode += self.Vd * ai
             self.E_elec += self._v_bus * ai
             self.P_elec_inst = self._v_bus * abs(i1)
-        elif R * hh > self.stiff_hh:
-            # more than STIFF_PIECE electrical time constants: a current far from its
-            # quasi-static value (the load just switched: R_load, or R_comp/R_ext at a
-            # polarity change) decays within a sliver of the piece, where the trapezoid
-            # would book R h/2 i0^2 for an energy of L i0^2/2 (R = 1e9 Ohm: kilojoules
-            # from nothing). The loop's power balance L i i' = e i - R i^2, e = K_gen G u,
-            # books instead the converted energy (the trapezoid of e i, smooth) less the
-            # inductance's gain (exact): the same energy when i is quasi-static
-            eR = self.KgG * hh * (u * i + u1 * i1) + 0.5 * self.Li * (i * i - i1 * i1)
-            if eR > 0.0:
-                self.E_copper += eR * (self.Ri / R)
-                self.E_elec += eR * (RmRi / R)
-            self.P_elec_inst = RmRi * i1 * i1
         else:
+            if R * hh > self.stiff_hh:
+                # more than STIFF_PIECE electrical time constants: a current far from its
+                # quasi-static value (the load just switched: R_load, or R_comp/R_ext at
+                # a polarity change; or a rotor that follows a jump of v within a sliver
+                # of the piece) decays within a sliver of the piece, where the trapezoid
+                # books R h/2 i0^2 for an energy of L i0^2/2 (R = 1e9 Ohm: kilojoules
+                # from nothing). The loop's power balance L i i' = e i - R i^2,
+                # e = K_gen G u, bounds what the resistors can have taken: the converted
+                # energy (the trapezoid of e i) less the inductance's gain (exact). Where
+                # the trapezoid books more than STIFF_EXCESS times that, the balance is
+                # booked; a smooth current (every step of a ride: the two agree to
+                # 1e-5) keeps the trapezoid
+                eR = self.KgG * hh * (u * i + u1 * i1) + 0.5 * self.Li * (i * i - i1 * i1)
+                if R * ii > STIFF_EXCESS * eR:
+                    ii = eR / R if eR > 0.0 else 0.0
             self.E_copper += self.Ri * ii
             self.E_elec += RmRi * ii
             self.P_elec_inst = RmRi * i1 * i1

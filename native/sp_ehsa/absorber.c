@@ -476,17 +476,17 @@ static int advance(Absorber *a, double h, int depth, int switched, double *impul
         s->E[TERM_diode] += a->Vd * ai;
         s->E[TERM_elec] += s->v_bus * ai;
         s->P_elec_inst = s->v_bus * fabs(i1);
-    } else if (up->R * hh > a->stiff_hh) {
-        /* more than STIFF_PIECE electrical time constants: the loop's power balance
-         * (converted energy less the inductance's gain), not the trapezoid of i^2,
-         * which books R h/2 i0^2 for a current far from quasi-static (absorber._advance) */
-        double eR = a->KgG * hh * (u * i + u1 * i1) + 0.5 * a->Li * (i * i - i1 * i1);
-        if (eR > 0.0) {
-            s->E[TERM_copper] += eR * (a->Ri / up->R);
-            s->E[TERM_elec] += eR * (up->RmRi / up->R);
-        }
-        s->P_elec_inst = up->RmRi * i1 * i1;
     } else {
+        if (up->R * hh > a->stiff_hh) {
+            /* more than STIFF_PIECE electrical time constants: where the trapezoid of
+             * i^2 books more than STIFF_EXCESS times the loop's power balance
+             * (converted energy less the inductance's gain), the current was a
+             * transient shorter than the piece: book the balance (absorber._advance) */
+            double eR = a->KgG * hh * (u * i + u1 * i1) + 0.5 * a->Li * (i * i - i1 * i1);
+            if (up->R * ii > ABSORBER_STIFF_EXCESS * eR) {
+                ii = eR > 0.0 ? eR / up->R : 0.0;
+            }
+        }
         s->E[TERM_copper] += a->Ri * ii;
         s->E[TERM_elec] += up->RmRi * ii;
         s->P_elec_inst = up->RmRi * i1 * i1;

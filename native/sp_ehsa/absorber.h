@@ -56,9 +56,12 @@
 /* absorber.MAX_DEPTH: regime changes located to h / 2**MAX_DEPTH */
 #define ABSORBER_MAX_DEPTH 7
 
-/* absorber.STIFF_PIECE: a piece longer than this many electrical time constants books
- * its resistive energy from the loop's power balance (absorber._advance) */
+/* absorber.STIFF_PIECE: a piece longer than this many electrical time constants
+ * may book its resistive energy from the loop's power balance (absorber._advance) */
 #define ABSORBER_STIFF_PIECE 1.0
+/* absorber.STIFF_EXCESS: ... where its trapezoid books more than this many times the
+ * loop's power balance */
+#define ABSORBER_STIFF_EXCESS 2.0
 
 /* regime codes, absorber._make_code: pol + 2 (band+1) + 6 fwd + 12 (cond+1) + 36 (bz+1) */
 #define ABSORBER_N_CODES 108
