@@ -31,6 +31,13 @@ MODULES = {_module_name(p): p for pkg in PACKAGES for p in sorted((ROOT / pkg).r
 def imported(name, path=None):
     """The project modules that module ``name`` imports anywhere in its source
     (``from a import b`` counts as a and, if b is a module, a.b)."""
+    return {m for m in imports(name, path) if m in MODULES and m != name}
+
+
+def imports(name, path=None):
+    """Every module name that module ``name`` imports anywhere in its source, the
+    standard library's and third parties' too (relative imports resolved; ``from a
+    import b`` gives a and a.b)."""
     path = path or MODULES[name]
     is_pkg = path.name == "__init__.py"
     found = set()
@@ -45,7 +52,7 @@ def imported(name, path=None):
                 base = ".".join(pkg + ([node.module] if node.module else []))
             found.add(base)
             found.update(f"{base}.{a.name}" for a in node.names)
-    return {m for m in found if m in MODULES and m != name}
+    return found
 
 
 GRAPH = {name: imported(name) for name in MODULES}
@@ -120,3 +127,91 @@ def test_only_the_scenario_package_loads_scenarios():
     assert SCENARIOS, "no scenario found"
     users = {m: sorted(d for d in deps if d in SCENARIOS) for m, deps in GRAPH.items() if m not in SCENARIOS}
     assert not {m: d for m, d in users.items() if d}
+
+
+# ------------------------------------------------------------------ fmu_src: physics, glue, slaves
+#: the physics packages under fmu_src: every package but the FMI glue
+PHYSICS = sorted(p.name for p in (ROOT / "fmu_src").iterdir()
+                 if p.is_dir() and (p / "__init__.py").is_file() and p.name != "fmi")
+#: the physics modules: the packages' and the parameter-table type they declare tables with
+PHYSICS_MODULES = sorted(m for m in MODULES if m == "fmu_src.params_table"
+                         or (m.startswith("fmu_src.") and m.split(".")[1] in PHYSICS))
+#: the standard modules physics may import (pure Python on ``math``)
+STDLIB = {"math", "cmath", "random", "array"}
+
+
+def test_the_physics_modules_are_found():
+    # an empty list would make the tests below pass vacuously
+    assert {"sp_ehsa", "battery", "vehicle", "road", "numerics"} <= set(PHYSICS)
+    assert "fmu_src.battery.params" in PHYSICS_MODULES and "fmu_src.params_table" in PHYSICS_MODULES
+    assert "fmu_src.params_table" in GRAPH["fmu_src.battery.params"]
+    assert not [m for m in PHYSICS_MODULES if m.startswith("fmu_src.fmi")]
+
+
+@pytest.mark.parametrize("module", PHYSICS_MODULES)
+def test_physics_never_imports_the_fmi_glue(module):
+    """fmu_src/fmi/__init__.py's rule: physics stays the readable reference, usable by
+    the harness without an FMI binding; the slaves bind it."""
+    bad = sorted(m for m in imports(module)
+                 if m == "fmu_src.fmi" or m.startswith("fmu_src.fmi.") or m.split(".")[0] == "pythonfmu")
+    assert not bad, f"{module} imports {bad}: physics must not depend on the FMI glue"
+
+
+@pytest.mark.parametrize("module", PHYSICS_MODULES)
+def test_physics_imports_only_its_tree_and_math_level_modules(module):
+    """Pure Python (no numpy), shippable under a versioned package name."""
+    others = sorted(m for m in imports(module) if m.split(".")[0] not in STDLIB | {"fmu_src"})
+    assert not others, f"{module} imports {others}"
+
+
+def _declared():
+    from harness.build import slave_scripts
+    return slave_scripts(ROOT / "fmu_src")
+
+
+def _reached_packages(model):
+    """The fmu_src packages the slave ``model`` reaches through its imports and, for
+    each package reached, the imports of all its modules (the build ships it whole)."""
+    def package_of(m):
+        parts = m.split(".")
+        return parts[1] if len(parts) > 1 and (ROOT / "fmu_src" / parts[1]).is_dir() else None
+
+    seen, todo = set(), [f"fmu_src.{model}"]
+    while todo:
+        deps = GRAPH[todo.pop()]
+        for pkg in {package_of(d) for d in deps} - {None} - seen:
+            seen.add(pkg)
+            todo += [m for m in MODULES if m.startswith(f"fmu_src.{pkg}.") or m == f"fmu_src.{pkg}"]
+    return seen
+
+
+def test_every_fmu_declares_its_packages():
+    assert set(_declared()) == {"SpEhsa", "BatteryCircuit", "Motorcycle4Dof", "RoadProfile"}
+
+
+@pytest.mark.parametrize("model", sorted(_declared()))
+def test_a_slave_declares_exactly_the_packages_it_imports(model):
+    """``PACKAGES`` (what the build ships) is what the slave and its physics import: a
+    package missing would be absent from the FMU, one too many would ship dead code and
+    rebuild the FMU for mutations that cannot reach it."""
+    declared = _declared()[model]
+    assert len(set(declared)) == len(declared)
+    assert set(declared) == _reached_packages(model) - {"fmi"}
+
+
+@pytest.mark.parametrize("model", sorted(_declared()))
+def test_a_slaves_cross_parameter_rules_live_in_its_own_physics(model):
+    """The slave declares the hook (``CROSS_CHECK = staticmethod(cross_check)``) and
+    imports ``cross_check`` from its own physics package (``PACKAGES[0]``): the rules
+    are physics, the slave holds none."""
+    path = MODULES[f"fmu_src.{model}"]
+    tree = ast.parse(path.read_text())
+    own = _declared()[model][0]
+    sources = [n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)
+               and any(a.name == "cross_check" for a in n.names)]
+    assert len(sources) == 1 and sources[0].startswith(f"fmu_src.{own}."), sources
+    hooks = [n for n in ast.walk(tree) if isinstance(n, ast.Assign)
+             and any(isinstance(t, ast.Name) and t.id == "CROSS_CHECK" for t in n.targets)]
+    assert len(hooks) == 1 and ast.unparse(hooks[0].value) == "staticmethod(cross_check)"
+    assert "def check_parameters" not in path.read_text()
+
