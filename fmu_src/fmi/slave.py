@@ -9,7 +9,8 @@ A slave subclasses ``PhysicsSlave`` and provides:
   (one line each, naming the parameters and values; empty if ``p`` is admissible), a
   function of the FMU's physics or params module, declared as
   ``staticmethod(cross_check)``; it sees every value inside its own range;
-- ``VARIABLES``: inputs, outputs and calculated parameters (``Var``);
+- ``VARIABLES``: inputs, outputs and calculated parameters (``Var``; the getters of
+  outputs and calculated parameters from ``fmi.getters``);
 - ``make_physics(params)``: build the physics object from validated parameters;
 - ``physics_step(t, h)``: advance it; return a list of warning texts;
 - ``check_inputs()``: None or a one-line reason naming a bad input (by default each
@@ -18,6 +19,9 @@ A slave subclasses ``PhysicsSlave`` and provides:
 - ``ENVELOPE``: ``fmi.envelope.Bound`` records, the physical envelope of the state;
 - ``SUBSTEP``: the name of the parameter that bounds the internal substep, if any
   (a communication step needing more than ``MAX_SUBSTEPS`` of them is refused).
+
+The slave's module declares ``PACKAGES``: the fmu_src packages its FMU ships (the
+build, ``harness.build``, reads it).
 
 The rules every call follows (docs/hosts.md, "Error rules"):
 
