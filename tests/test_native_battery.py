@@ -23,6 +23,7 @@ from fmu_src.battery.params import DEFAULTS, TABLE, cross_check
 from fmu_src.params_table import check_all
 
 from conftest import ROOT
+import native_compare
 from native_compilers import compiler_fixtures
 
 SRC = ROOT / "native" / "battery"
@@ -156,54 +157,13 @@ def py_state(c):
     return out + [float(getattr(c, name)()) for name in DERIVED]
 
 
-def rel_diff(a, b):
-    """0 where equal (NaN equal to NaN), else |a - b| / max(|a|, |b|)."""
-    if a == b or (math.isnan(a) and math.isnan(b)):
-        return 0.0
-    return abs(a - b) / max(abs(a), abs(b))
-
-
-class Compare:
-    """Drive the Python circuit and one C circuit per library side by side; keep per
-    library the worst difference and the number of values not bit-identical."""
+class Compare(native_compare.Compare):
+    """The Python circuit beside one C circuit per library (``native_compare.Compare``);
+    the inputs are (i_in,)."""
 
     def __init__(self, libs, p):
         assert not check_all(TABLE, p) and not cross_check(p), "the parameters must be ones the FMU accepts"
-        self.py = Circuit(p)
-        self.cs = {cid: Native(L, p) for cid, L in libs.items()}
-        self.worst = dict.fromkeys(libs, (0.0, None, None))
-        self.unequal = dict.fromkeys(libs, 0)
-        self.compared = 0
-        self.msgs = []
-        self.check("init")
-
-    def check(self, where):
-        b = py_state(self.py)
-        self.compared += len(b)
-        for cid, c in self.cs.items():
-            a = c.state()
-            if a == b:
-                continue
-            for name, x, y in zip(NAMES, a, b):
-                d = rel_diff(x, y)
-                if d > 0.0:
-                    self.unequal[cid] += 1
-                    if d > self.worst[cid][0]:
-                        self.worst[cid] = (d, name, where)
-
-    def start(self, i_in):
-        self.py.start(i_in)
-        for c in self.cs.values():
-            c.start(i_in)
-        self.check("start")
-
-    def step(self, i_in, h, where):
-        texts = self.py.step(i_in, h)
-        for cid, c in self.cs.items():
-            n, ctexts = c.step(i_in, h)
-            assert n == len(texts) and ctexts == texts, (cid, where, texts, ctexts)
-        self.msgs += texts
-        self.check(where)
+        super().__init__(Circuit(p), {cid: Native(L, p) for cid, L in libs.items()}, py_state, NAMES)
 
     def run(self, i_in, h, t_end):
         t = 0.0
@@ -211,15 +171,6 @@ class Compare:
             i = i_in(t) if callable(i_in) else i_in
             self.step(i, h, f"t = {self.py.t:.6g}")
             t = (k + 1) * h
-
-    def summary(self, name):
-        """one line per library; the worst relative difference over all"""
-        for cid in self.cs:
-            d, field, where = self.worst[cid]
-            print(f"\n[{cid}] {name}: {self.py.steps} steps, {self.compared} values,"
-                  f" {self.unequal[cid]} not bit-identical, max rel diff {d:.3g}"
-                  + (f" ({field} at {where})" if field else ""), end="")
-        return max(w[0] for w in self.worst.values())
 
 
 def P(**over):
@@ -308,35 +259,17 @@ for _h in STEP_SIZES:
         lambda c, m: c.cutoffs >= 1 and any("charge path closed" in x for x in m))
 
 
-def _run_case(libs, name):
-    p, segments, covers = CASES[name]
-    cmp = Compare(libs, p)
-    for seg in segments:
-        if seg[0] == "start":
-            cmp.start(seg[1])
-        else:
-            cmp.run(*seg)
-    assert covers(cmp.py, cmp.msgs), f"{name}: the run did not reach the regime it is named for"
-    return cmp
-
-
 # ------------------------------------------------------------------ tests
 def test_params_struct_is_the_python_table(lib):
-    """BatteryParams: one field per TABLE entry, same names (the probe compiles),
-    same order and types (offsets and sizes as ctypes lays out the table)."""
-    assert lib.probe_sizeof_params() == ctypes.sizeof(Params)
-    for i, q in enumerate(TABLE):
-        f = getattr(Params, q.name)
-        assert (lib.probe_param_offset(i), lib.probe_param_size(i)) == (f.offset, f.size), q.name
+    """BatteryParams: one field per TABLE entry, same names, order and types."""
+    native_compare.assert_params_struct_is_the_table(lib, Params, TABLE)
 
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_c_equals_python_every_step(libs, name):
     """Every state variable, output and event text equal to the last bit after
     every step, with every compiler."""
-    cmp = _run_case(libs, name)
-    d = cmp.summary(name)
-    assert d == 0.0 and not any(cmp.unequal.values()), f"{name}: worst {cmp.worst}"
+    native_compare.run_case(Compare, CASES, libs, name).assert_bit_identical(name)
 
 
 def test_calculated_parameters(lib):
