@@ -3,8 +3,9 @@
 tests/test_native_battery.py and tests/test_native_sp_ehsa.py drive the Python physics
 and the C physics (one shared library per compiler, ``native_compilers``) with the same
 calls and compare every state value after each: bit-identity is the claim, so any
-difference counts. This module holds what the two share: the comparison, a named case
-run through it, and the check that the C parameter struct is the Python table.
+difference counts. This module holds what the two share: the C instance with the
+Python class's interface, the comparison, a named case run through it, and the check
+that the C parameter struct is the Python table.
 """
 
 import ctypes
@@ -16,6 +17,48 @@ def rel_diff(a, b):
     if a == b or (math.isnan(a) and math.isnan(b)):
         return 0.0
     return abs(a - b) / max(abs(a), abs(b))
+
+
+class Native:
+    """One C physics instance in a ctypes buffer, with the Python class's interface
+    (start, step -> (return value, texts)) and the probe's state, save and restore.
+    A model sets ``PREFIX`` (its C functions are PREFIX_init, _start, _step and the
+    probe's probe_sizeof_PREFIX), ``PARAMS`` (the ctypes parameter struct), ``TABLE``
+    (the Python parameter table), ``NAMES`` (the probe's state values) and
+    ``MSG_SIZE`` (the default text buffer)."""
+
+    PREFIX = PARAMS = TABLE = None
+    NAMES = ()
+    MSG_SIZE = 4096
+
+    def __init__(self, lib, p, msg_size=None):
+        self.lib = lib
+        self.mem = ctypes.create_string_buffer(getattr(lib, f"probe_sizeof_{self.PREFIX}")())
+        self.params = self.PARAMS(**{q.name: p[q.name] for q in self.TABLE})
+        getattr(lib, f"{self.PREFIX}_init")(self.mem, ctypes.byref(self.params))
+        self.msg = ctypes.create_string_buffer(msg_size or self.MSG_SIZE)
+
+    def start(self, *inputs):
+        getattr(self.lib, f"{self.PREFIX}_start")(self.mem, *inputs)
+
+    def step(self, *args):
+        """``step(*inputs, h)``: (return value, list of texts)"""
+        n = getattr(self.lib, f"{self.PREFIX}_step")(self.mem, *args, self.msg, len(self.msg))
+        text = self.msg.value.decode()
+        return n, (text.split("\n") if text else [])
+
+    def state(self):
+        out = (ctypes.c_double * len(self.NAMES))()
+        self.lib.probe_state(self.mem, out)
+        return list(out)
+
+    def save(self):
+        s = ctypes.create_string_buffer(self.lib.probe_sizeof_state())
+        self.lib.probe_save(self.mem, s)
+        return s
+
+    def restore(self, s):
+        self.lib.probe_restore(self.mem, s)
 
 
 class Compare:

@@ -113,37 +113,10 @@ def build(cc, d):
 builds, lib, libs = compiler_fixtures(build, "native_battery")
 
 
-class Native:
+class Native(native_compare.Native):
     """One C Circuit in a ctypes buffer, with the Python Circuit's interface."""
 
-    def __init__(self, lib, p, msg_size=1 << 20):
-        self.lib = lib
-        self.mem = ctypes.create_string_buffer(lib.probe_sizeof_circuit())
-        self.params = Params(**{q.name: p[q.name] for q in TABLE})
-        lib.circuit_init(self.mem, ctypes.byref(self.params))
-        self.msg = ctypes.create_string_buffer(msg_size)
-
-    def start(self, i_in):
-        self.lib.circuit_start(self.mem, i_in)
-
-    def step(self, i_in, h):
-        """(return value, list of texts)"""
-        n = self.lib.circuit_step(self.mem, i_in, h, self.msg, len(self.msg))
-        text = self.msg.value.decode()
-        return n, (text.split("\n") if text else [])
-
-    def state(self):
-        out = (ctypes.c_double * len(NAMES))()
-        self.lib.probe_state(self.mem, out)
-        return list(out)
-
-    def save(self):
-        s = ctypes.create_string_buffer(self.lib.probe_sizeof_state())
-        self.lib.probe_save(self.mem, s)
-        return s
-
-    def restore(self, s):
-        self.lib.probe_restore(self.mem, s)
+    PREFIX, PARAMS, TABLE, NAMES, MSG_SIZE = "circuit", Params, TABLE, NAMES, 1 << 20
 
 
 def py_state(c):

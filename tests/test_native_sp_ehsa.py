@@ -156,37 +156,10 @@ def build(cc, d):
 builds, lib, libs = compiler_fixtures(build, "native_spehsa")
 
 
-class Native:
+class Native(native_compare.Native):
     """One C Absorber in a ctypes buffer, with the Python Absorber's interface."""
 
-    def __init__(self, lib, p, msg_size=4096):
-        self.lib = lib
-        self.mem = ctypes.create_string_buffer(lib.probe_sizeof_absorber())
-        self.params = Params(**{q.name: p[q.name] for q in TABLE})
-        lib.absorber_init(self.mem, ctypes.byref(self.params))
-        self.msg = ctypes.create_string_buffer(msg_size)
-
-    def start(self, x, v, R_load, v_bus):
-        self.lib.absorber_start(self.mem, x, v, R_load, v_bus)
-
-    def step(self, x, v, R_load, v_bus, h):
-        """(return value, list of texts)"""
-        n = self.lib.absorber_step(self.mem, x, v, R_load, v_bus, h, self.msg, len(self.msg))
-        text = self.msg.value.decode()
-        return n, (text.split("\n") if text else [])
-
-    def state(self):
-        out = (ctypes.c_double * len(NAMES))()
-        self.lib.probe_state(self.mem, out)
-        return list(out)
-
-    def save(self):
-        s = ctypes.create_string_buffer(self.lib.probe_sizeof_state())
-        self.lib.probe_save(self.mem, s)
-        return s
-
-    def restore(self, s):
-        self.lib.probe_restore(self.mem, s)
+    PREFIX, PARAMS, TABLE, NAMES, MSG_SIZE = "absorber", Params, TABLE, NAMES, 4096
 
 
 def py_state(a):
