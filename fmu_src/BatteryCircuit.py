@@ -11,12 +11,16 @@ over the last step, E_* are integrals since the start.
 from pythonfmu.default_experiment import DefaultExperiment
 
 from fmu_src.battery import coupling
-from fmu_src.battery.circuit import Circuit, circuit_state_names
+from fmu_src.battery.circuit import Circuit
 from fmu_src.battery.params import TABLE, cross_check
 from fmu_src.fmi import state as fmu_state
 from fmu_src.fmi.envelope import Bound
 from fmu_src.fmi.getters import of_parameters, of_physics, physics_attr, physics_entry
 from fmu_src.fmi.slave import PhysicsSlave, Var
+
+#: the fmu_src packages this FMU ships besides the shared ones (params_table, fmi), its
+#: own physics package first: harness/build.py reads it, so the build has no list of its own
+PACKAGES = ("battery",)
 
 #: largest i_in [A] accepted: the bridge behind a 12 V generator delivers tens of
 #: amperes (30 A peak on the bump); a kiloampere is a diverging coupling
@@ -95,7 +99,7 @@ class BatteryCircuit(PhysicsSlave):
     version = "0.1.0"
     TABLE = TABLE
     VARIABLES = VARIABLES
-    STATE = circuit_state_names()
+    STATE = Circuit.STATE
     ENVELOPE = ENVELOPE
     SUBSTEP = "h_int"
     CROSS_CHECK = staticmethod(cross_check)

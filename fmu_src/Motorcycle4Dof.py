@@ -15,12 +15,15 @@ from fmu_src.fmi import state as fmu_state
 from fmu_src.fmi.envelope import Bound
 from fmu_src.fmi.getters import of_parameters, of_physics, physics_attr, physics_entry
 from fmu_src.fmi.slave import MAX_SUBSTEPS, TIME_RTOL, PhysicsSlave, Var
-from fmu_src.vehicle.model import Motorcycle, model_state_names
+from fmu_src.vehicle.model import Motorcycle
 from fmu_src.vehicle.params import TABLE
 from fmu_src.vehicle.statics import Statics, cross_check, damping_ratio_front, damping_ratio_rear
 
+#: the fmu_src packages this FMU ships besides the shared ones (params_table, fmi), its
+#: own physics package first: harness/build.py reads it, so the build has no list of its own
+PACKAGES = ("vehicle", "numerics")
+
 INPUTS = ("z_road_front", "z_road_rear", "dz_road_front", "dz_road_rear", "F_shock")
-TUPLES = ("y", "s", "u", "key", "_kin")
 _INF = math.inf
 #: input envelope: road heights [m], road rates [m/s], absorber force [N]
 Z_ROAD_MAX, DZ_ROAD_MAX, F_SHOCK_MAX = 10.0, 100.0, 1.0e6
@@ -152,7 +155,7 @@ class Motorcycle4Dof(PhysicsSlave):
     version = "0.1.0"
     TABLE = TABLE
     VARIABLES = VARIABLES
-    STATE = model_state_names()
+    STATE = Motorcycle.STATE
     ENVELOPE = ENVELOPE
     SUBSTEP = "h_max"
     CROSS_CHECK = staticmethod(cross_check)
@@ -193,11 +196,6 @@ class Motorcycle4Dof(PhysicsSlave):
         scale = sum(abs(x) for x in E.values()) + abs(m.mechanical_energy())
         return fmu_state.check_books(E, ("front", "rear", "tyre", "stop"), m.energy_residual(), scale, 1e-2)
 
-    def adopt_state(self, physics):
-        # a deserialised state has lists where the model keeps tuples
-        for name in TUPLES:
-            setattr(physics, name, tuple(getattr(physics, name)))
-        return physics
 
     def do_step(self, current_time, step_size):
         # the common case in one test (initialised, in time, a step of bounded cost,
