@@ -6,15 +6,14 @@ layer owns a rule; a scenario importing another scenario turns a figure's code i
 a library that changes under the other figure's feet (shared pieces belong in
 ``harness.experiments``). Every import counts, those inside functions too: a deferred
 import is still a dependency. The graph is read from the source (``ast``), not from
-what happens to be imported.
+what happens to be imported (the reader is tests/test_layers.py's, which also keeps
+physics to its own tree and the standard library).
 """
-
-import ast
-from pathlib import Path
 
 import pytest
 
 from conftest import ROOT
+from test_layers import imports
 
 PACKAGES = ("harness", "fmu_src")
 
@@ -29,23 +28,9 @@ MODULES = {_module_name(p): p for pkg in PACKAGES for p in sorted((ROOT / pkg).r
 
 
 def imported(name, path=None):
-    """The project modules that module ``name`` imports anywhere in its source
-    (``from a import b`` counts as a and, if b is a module, a.b)."""
-    path = path or MODULES[name]
-    is_pkg = path.name == "__init__.py"
-    found = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
-        if isinstance(node, ast.Import):
-            found.update(a.name for a in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                pkg = name.split(".") if is_pkg else name.split(".")[:-1]
-                pkg = pkg[:len(pkg) - node.level + 1]
-                base = ".".join(pkg + ([node.module] if node.module else []))
-            found.add(base)
-            found.update(f"{base}.{a.name}" for a in node.names)
-    return {m for m in found if m in MODULES and m != name}
+    """The project modules that module ``name`` (its source at ``path``, by default
+    its file) imports anywhere in its source, read by ``test_layers.imports``."""
+    return {m for m in imports(path or MODULES[name]) if m in MODULES and m != name}
 
 
 GRAPH = {name: imported(name) for name in MODULES}
@@ -98,12 +83,6 @@ def test_the_graph_is_read():
 
 def test_no_import_circle():
     assert circles(GRAPH) == []
-
-
-def test_physics_never_imports_the_harness():
-    bad = {m: sorted(d for d in deps if d.split(".")[0] == "harness")
-           for m, deps in GRAPH.items() if m.startswith("fmu_src")}
-    assert not {m: d for m, d in bad.items() if d}
 
 
 SCENARIOS = sorted(m for m in MODULES if m.startswith("harness.scenarios."))
