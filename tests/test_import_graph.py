@@ -6,11 +6,11 @@ layer owns a rule; a scenario importing another scenario turns a figure's code i
 a library that changes under the other figure's feet (shared pieces belong in
 ``harness.experiments``). Every import counts, those inside functions too: a deferred
 import is still a dependency. The graph is read from the source (``ast``), not from
-what happens to be imported.
+what happens to be imported (``imports`` below, which the layer tests at the end
+also use to keep physics to its own tree and the standard library).
 """
 
 import ast
-from pathlib import Path
 
 import pytest
 
@@ -105,12 +105,6 @@ def test_the_graph_is_read():
 
 def test_no_import_circle():
     assert circles(GRAPH) == []
-
-
-def test_physics_never_imports_the_harness():
-    bad = {m: sorted(d for d in deps if d.split(".")[0] == "harness")
-           for m, deps in GRAPH.items() if m.startswith("fmu_src")}
-    assert not {m: d for m, d in bad.items() if d}
 
 
 SCENARIOS = sorted(m for m in MODULES if m.startswith("harness.scenarios."))
