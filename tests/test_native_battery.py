@@ -23,6 +23,8 @@ from fmu_src.battery.params import DEFAULTS, TABLE, cross_check
 from fmu_src.fmi.table import check_all
 
 from conftest import ROOT
+import native_compare
+from native_compare import NativePhysics, assert_bit_identical, check_params_struct, run_case
 from native_compilers import compiler_fixtures
 
 SRC = ROOT / "native" / "battery"
@@ -112,37 +114,12 @@ def build(cc, d):
 builds, lib, libs = compiler_fixtures(build, "native_battery")
 
 
-class Native:
+class Native(NativePhysics):
     """One C Circuit in a ctypes buffer, with the Python Circuit's interface."""
 
-    def __init__(self, lib, p, msg_size=1 << 20):
-        self.lib = lib
-        self.mem = ctypes.create_string_buffer(lib.probe_sizeof_circuit())
-        self.params = Params(**{q.name: p[q.name] for q in TABLE})
-        lib.circuit_init(self.mem, ctypes.byref(self.params))
-        self.msg = ctypes.create_string_buffer(msg_size)
-
-    def start(self, i_in):
-        self.lib.circuit_start(self.mem, i_in)
-
-    def step(self, i_in, h):
-        """(return value, list of texts)"""
-        n = self.lib.circuit_step(self.mem, i_in, h, self.msg, len(self.msg))
-        text = self.msg.value.decode()
-        return n, (text.split("\n") if text else [])
-
-    def state(self):
-        out = (ctypes.c_double * len(NAMES))()
-        self.lib.probe_state(self.mem, out)
-        return list(out)
-
-    def save(self):
-        s = ctypes.create_string_buffer(self.lib.probe_sizeof_state())
-        self.lib.probe_save(self.mem, s)
-        return s
-
-    def restore(self, s):
-        self.lib.probe_restore(self.mem, s)
+    SIZEOF, INIT, START, STEP = "probe_sizeof_circuit", "circuit_init", "circuit_start", "circuit_step"
+    PARAMS, TABLE, NAMES = Params, TABLE, NAMES
+    MSG_SIZE = 1 << 20
 
 
 def py_state(c):
@@ -156,54 +133,15 @@ def py_state(c):
     return out + [float(getattr(c, name)()) for name in DERIVED]
 
 
-def rel_diff(a, b):
-    """0 where equal (NaN equal to NaN), else |a - b| / max(|a|, |b|)."""
-    if a == b or (math.isnan(a) and math.isnan(b)):
-        return 0.0
-    return abs(a - b) / max(abs(a), abs(b))
+class Compare(native_compare.Compare):
+    """The Python circuit and one C circuit per library side by side."""
 
-
-class Compare:
-    """Drive the Python circuit and one C circuit per library side by side; keep per
-    library the worst difference and the number of values not bit-identical."""
+    NATIVE, NAMES = Native, NAMES
+    py_state = staticmethod(py_state)
 
     def __init__(self, libs, p):
         assert not check_all(TABLE, p) and not cross_check(p), "the parameters must be ones the FMU accepts"
-        self.py = Circuit(p)
-        self.cs = {cid: Native(L, p) for cid, L in libs.items()}
-        self.worst = dict.fromkeys(libs, (0.0, None, None))
-        self.unequal = dict.fromkeys(libs, 0)
-        self.compared = 0
-        self.msgs = []
-        self.check("init")
-
-    def check(self, where):
-        b = py_state(self.py)
-        self.compared += len(b)
-        for cid, c in self.cs.items():
-            a = c.state()
-            if a == b:
-                continue
-            for name, x, y in zip(NAMES, a, b):
-                d = rel_diff(x, y)
-                if d > 0.0:
-                    self.unequal[cid] += 1
-                    if d > self.worst[cid][0]:
-                        self.worst[cid] = (d, name, where)
-
-    def start(self, i_in):
-        self.py.start(i_in)
-        for c in self.cs.values():
-            c.start(i_in)
-        self.check("start")
-
-    def step(self, i_in, h, where):
-        texts = self.py.step(i_in, h)
-        for cid, c in self.cs.items():
-            n, ctexts = c.step(i_in, h)
-            assert n == len(texts) and ctexts == texts, (cid, where, texts, ctexts)
-        self.msgs += texts
-        self.check(where)
+        super().__init__(libs, Circuit(p), p)
 
     def run(self, i_in, h, t_end):
         t = 0.0
@@ -211,15 +149,6 @@ class Compare:
             i = i_in(t) if callable(i_in) else i_in
             self.step(i, h, f"t = {self.py.t:.6g}")
             t = (k + 1) * h
-
-    def summary(self, name):
-        """one line per library; the worst relative difference over all"""
-        for cid in self.cs:
-            d, field, where = self.worst[cid]
-            print(f"\n[{cid}] {name}: {self.py.steps} steps, {self.compared} values,"
-                  f" {self.unequal[cid]} not bit-identical, max rel diff {d:.3g}"
-                  + (f" ({field} at {where})" if field else ""), end="")
-        return max(w[0] for w in self.worst.values())
 
 
 def P(**over):
@@ -309,34 +238,21 @@ for _h in STEP_SIZES:
 
 
 def _run_case(libs, name):
-    p, segments, covers = CASES[name]
-    cmp = Compare(libs, p)
-    for seg in segments:
-        if seg[0] == "start":
-            cmp.start(seg[1])
-        else:
-            cmp.run(*seg)
-    assert covers(cmp.py, cmp.msgs), f"{name}: the run did not reach the regime it is named for"
-    return cmp
+    return run_case(Compare, libs, CASES[name], name)
 
 
 # ------------------------------------------------------------------ tests
 def test_params_struct_is_the_python_table(lib):
     """BatteryParams: one field per TABLE entry, same names (the probe compiles),
     same order and types (offsets and sizes as ctypes lays out the table)."""
-    assert lib.probe_sizeof_params() == ctypes.sizeof(Params)
-    for i, q in enumerate(TABLE):
-        f = getattr(Params, q.name)
-        assert (lib.probe_param_offset(i), lib.probe_param_size(i)) == (f.offset, f.size), q.name
+    check_params_struct(lib, Params, TABLE)
 
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_c_equals_python_every_step(libs, name):
     """Every state variable, output and event text equal to the last bit after
     every step, with every compiler."""
-    cmp = _run_case(libs, name)
-    d = cmp.summary(name)
-    assert d == 0.0 and not any(cmp.unequal.values()), f"{name}: worst {cmp.worst}"
+    assert_bit_identical(_run_case(libs, name), name)
 
 
 def test_calculated_parameters(lib):

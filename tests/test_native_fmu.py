@@ -599,6 +599,40 @@ def test_a_refused_set_changes_nothing(model, case):
         assert held == py_held and outs == py_outs, fmi
 
 
+def test_a_refused_integer_set_changes_nothing():
+    """The Integer sets are all or nothing too: BatteryCircuit's dump_latch and an unknown
+    value reference in one fmi2SetInteger / fmi3SetInt64 (dump_latch is an Enumeration
+    in FMI 3.0) before initialisation: refused with the Python FMU's message, dump_latch
+    keeps its start value; in FMI 3.0 a value that is no Int32 refuses the call whole
+    the same way."""
+    def attempt(h, values):
+        vrs = [h.vr["dump_latch"], 10_000][:len(values)]
+        with pytest.raises(FMICallException) as e:
+            if h.fmi == 2:
+                h.fmu.setInteger(vrs, values)
+            else:
+                h.fmu.setInt64(vrs, values)
+        return _status(e)
+    py = Host("BatteryCircuit", 2, logging_on=True, path=FMUS / "BatteryCircuit.fmu")
+    assert attempt(py, [0, 1]) == 4
+    py_errors, py_latch = py.messages(3), py.get("dump_latch")
+    py.free()
+    assert len(py_errors) == 1 and py_errors[0].startswith("value reference 10000 is not a"), py_errors
+    assert py_latch == BATTERY_DEFAULTS["dump_latch"] != 0
+    for fmi in (2, 3):
+        h = Host("BatteryCircuit", fmi)
+        assert attempt(h, [0, 1]) == 3
+        assert h.messages() == py_errors and h.get("dump_latch") == py_latch, fmi
+        if fmi == 3:
+            h.log.clear()
+            vr = h.vr["dump_latch"]
+            with pytest.raises(FMICallException):
+                h.fmu.setInt64([vr, vr], [0, 2 ** 40])
+            assert h.messages() == [f"dump_latch = {2 ** 40} is out of range: must be an Int32"]
+            assert h.get("dump_latch") == py_latch
+        h.free()
+
+
 def test_a_non_finite_start_time_is_refused(model):
     """setupExperiment (FMI 2.0) / enterInitializationMode (FMI 3.0, which carries the
     start time) with a NaN or infinite start time: Error with the Python FMU's message

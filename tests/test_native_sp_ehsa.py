@@ -25,6 +25,8 @@ from fmu_src.sp_ehsa.absorber import ENERGY_TERMS, Absorber, absorber_state_name
 from fmu_src.sp_ehsa.params import BY_NAME, DEFAULTS, PROTOTYPE, TABLE
 
 from conftest import ROOT
+import native_compare
+from native_compare import NativePhysics, assert_bit_identical, check_params_struct, run_case
 from native_compilers import compiler_fixtures
 
 SRC = ROOT / "native" / "sp_ehsa"
@@ -155,37 +157,11 @@ def build(cc, d):
 builds, lib, libs = compiler_fixtures(build, "native_spehsa")
 
 
-class Native:
+class Native(NativePhysics):
     """One C Absorber in a ctypes buffer, with the Python Absorber's interface."""
 
-    def __init__(self, lib, p, msg_size=4096):
-        self.lib = lib
-        self.mem = ctypes.create_string_buffer(lib.probe_sizeof_absorber())
-        self.params = Params(**{q.name: p[q.name] for q in TABLE})
-        lib.absorber_init(self.mem, ctypes.byref(self.params))
-        self.msg = ctypes.create_string_buffer(msg_size)
-
-    def start(self, x, v, R_load, v_bus):
-        self.lib.absorber_start(self.mem, x, v, R_load, v_bus)
-
-    def step(self, x, v, R_load, v_bus, h):
-        """(return value, list of texts)"""
-        n = self.lib.absorber_step(self.mem, x, v, R_load, v_bus, h, self.msg, len(self.msg))
-        text = self.msg.value.decode()
-        return n, (text.split("\n") if text else [])
-
-    def state(self):
-        out = (ctypes.c_double * len(NAMES))()
-        self.lib.probe_state(self.mem, out)
-        return list(out)
-
-    def save(self):
-        s = ctypes.create_string_buffer(self.lib.probe_sizeof_state())
-        self.lib.probe_save(self.mem, s)
-        return s
-
-    def restore(self, s):
-        self.lib.probe_restore(self.mem, s)
+    SIZEOF, INIT, START, STEP = "probe_sizeof_absorber", "absorber_init", "absorber_start", "absorber_step"
+    PARAMS, TABLE, NAMES = Params, TABLE, NAMES
 
 
 def py_state(a):
@@ -214,13 +190,6 @@ def py_derived(a):
     return out
 
 
-def rel_diff(a, b):
-    """0 where equal (NaN equal to NaN), else |a - b| / max(|a|, |b|)."""
-    if a == b or (math.isnan(a) and math.isnan(b)):
-        return 0.0
-    return abs(a - b) / max(abs(a), abs(b))
-
-
 def regimes_seen(a):
     """Make the Python absorber record the regime of every piece it advances: its
     hot path reads the regime code through ``self._code`` (read once per piece); the
@@ -242,50 +211,19 @@ def seen(a, field):
     return {key[k] for key in a.seen}
 
 
-class Compare:
-    """Drive the Python absorber and one C absorber per library side by side; keep per
-    library the worst difference and the number of values not bit-identical."""
+class Compare(native_compare.Compare):
+    """The Python absorber (recording its regimes) and one C absorber per library side
+    by side, started at ``start``."""
+
+    NATIVE, NAMES = Native, NAMES
+    py_state = staticmethod(py_state)
 
     def __init__(self, libs, p, start=(0.02, 0.0, 5.0, 12.0)):
         for q in TABLE:
             assert q.check(p[q.name]) is None, q.check(p[q.name])
         assert p["K_i"] >= p["K_gen"], "the slave refuses K_i < K_gen"
-        self.py = regimes_seen(Absorber(p))
-        self.cs = {cid: Native(L, p) for cid, L in libs.items()}
-        self.worst = dict.fromkeys(libs, (0.0, None, None))
-        self.unequal = dict.fromkeys(libs, 0)
-        self.compared = 0
-        self.msgs = []
-        self.check("init")
+        super().__init__(libs, regimes_seen(Absorber(p)), p)
         self.start(*start)
-
-    def check(self, where):
-        b = py_state(self.py)
-        self.compared += len(b)
-        for cid, c in self.cs.items():
-            a = c.state()
-            if a == b:
-                continue
-            for name, x, y in zip(NAMES, a, b):
-                d = rel_diff(x, y)
-                if d > 0.0:
-                    self.unequal[cid] += 1
-                    if d > self.worst[cid][0]:
-                        self.worst[cid] = (d, name, where)
-
-    def start(self, x, v, R_load, v_bus):
-        self.py.start(x, v, R_load, v_bus)
-        for c in self.cs.values():
-            c.start(x, v, R_load, v_bus)
-        self.check("start")
-
-    def step(self, x, v, R_load, v_bus, h, where):
-        texts = list(self.py.step(x, v, R_load, v_bus, h))
-        for cid, c in self.cs.items():
-            n, ctexts = c.step(x, v, R_load, v_bus, h)
-            assert n == len(texts) and ctexts == texts, (cid, where, texts, ctexts)
-        self.msgs += texts
-        self.check(where)
 
     def run(self, drive, h, t_end):
         """drive(t) -> (x, v, R_load, v_bus) sent at the start of each step"""
@@ -293,15 +231,6 @@ class Compare:
         for k in range(int(round(t_end / h))):
             t = t0 + k * h
             self.step(*drive(t), h, f"t = {t:.6g}")
-
-    def summary(self, name):
-        """one line per library; the worst relative difference over all"""
-        for cid in self.cs:
-            d, field, where = self.worst[cid]
-            print(f"\n[{cid}] {name}: {self.py.steps} steps, {self.compared} values,"
-                  f" {self.unequal[cid]} not bit-identical, max rel diff {d:.3g}"
-                  + (f" ({field} at {where})" if field else ""), end="")
-        return max(w[0] for w in self.worst.values())
 
 
 def P(**over):
@@ -466,34 +395,21 @@ for _seed in range(8):
 
 
 def _run_case(libs, name):
-    p, segments, covers = CASES[name]
-    cmp = Compare(libs, p)
-    for seg in segments:
-        if seg[0] == "start":
-            cmp.start(*seg[1:])
-        else:
-            cmp.run(*seg)
-    assert covers(cmp.py, cmp.msgs), f"{name}: the run did not reach the regime it is named for"
-    return cmp
+    return run_case(Compare, libs, CASES[name], name)
 
 
 # ------------------------------------------------------------------ tests
 def test_params_struct_is_the_python_table(lib):
     """SpEhsaParams: one field per TABLE entry, same names (the probe compiles),
     same order and types (offsets and sizes as ctypes lays out the table)."""
-    assert lib.probe_sizeof_params() == ctypes.sizeof(Params)
-    for i, q in enumerate(TABLE):
-        f = getattr(Params, q.name)
-        assert (lib.probe_param_offset(i), lib.probe_param_size(i)) == (f.offset, f.size), q.name
+    check_params_struct(lib, Params, TABLE)
 
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_c_equals_python_every_step(libs, name):
     """Every state variable, output and warning text equal to the last bit after
     every step, with every compiler."""
-    cmp = _run_case(libs, name)
-    d = cmp.summary(name)
-    assert d == 0.0 and not any(cmp.unequal.values()), f"{name}: worst {cmp.worst}"
+    assert_bit_identical(_run_case(libs, name), name)
 
 
 def test_long_run_through_cache_clears(libs):
@@ -512,8 +428,7 @@ def test_long_run_through_cache_clears(libs):
             used = c.lib.probe_cache_used(c.mem)
             clears[cid] += used < last[cid]
             last[cid] = used
-    d = cmp.summary("long run")
-    assert d == 0.0 and not any(cmp.unequal.values()), cmp.worst
+    assert_bit_identical(cmp, "long run")
     assert cmp.py.stop_hits >= 40 and all(n >= 3 for n in clears.values()), (cmp.py.stop_hits, clears)
 
 
@@ -538,8 +453,7 @@ def test_random_inputs_and_steps(libs, seed):
             vb = rng.choice([0.0, 6.0, 12.0, 14.4])
         h = rng.choice([5e-5, 2.5e-4, 1e-3, 1e-3, 1e-3, 3e-3])
         cmp.step(x, v, R, vb, h, f"step {k}")
-    d = cmp.summary(f"random inputs {seed}")
-    assert d == 0.0 and not any(cmp.unequal.values()), cmp.worst
+    assert_bit_identical(cmp, f"random inputs {seed}")
     assert cmp.py.stop_hits >= 3 and len(cmp.py.seen) >= 6, (cmp.py.stop_hits, cmp.py.seen)
 
 

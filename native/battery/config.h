@@ -15,6 +15,9 @@
 
 #define MODEL_IDENTIFIER BatteryCircuit
 
+/* the optional hooks of native/include/model.h this model has */
+#define HAS_CHECK_PARAMETERS  /* checkParameters: the cross checks */
+
 typedef struct {
     BatteryParams p;      /* the parameters as set (fmu_src/battery/params.py TABLE) */
     double i_in;          /* input: current from the bridge rectifier [A] */

@@ -90,32 +90,10 @@ Status checkParameters(ModelInstance *comp, char *msg, size_t msg_size)
     return used ? Error : OK;
 }
 
-/* BatteryCircuit checks its input against its declared range (PhysicsSlave.check_inputs) */
-Status checkInputs(ModelInstance *comp, char *msg, size_t msg_size)
-{
-    return checkInputRanges(comp, msg, msg_size);
-}
-
 /* BatteryCircuit.substep: h_int or the fastest bus time constant (circuit._derive) */
 double modelSubstep(ModelInstance *comp)
 {
     return M(c).h_sub;
-}
-
-/* the envelope is constant bounds on outputs: no custom entry */
-void envelopeEntry(ModelInstance *comp, size_t k, double *value, double *lo, double *hi)
-{
-    (void)comp;
-    (void)k;
-    *value = *lo = *hi = NAN;
-}
-
-/* BatteryCircuit has no fast path: every step gets the full envelope check */
-int fastPathAccepts(ModelInstance *comp, double h)
-{
-    (void)comp;
-    (void)h;
-    return -1;
 }
 
 void saveSnapshot(ModelInstance *comp, ModelSnapshot *snap)

@@ -112,25 +112,30 @@ extern const size_t modelEnvelopeCount;
 Status getOutputReal(ModelInstance *comp, unsigned vr, double *value, char *msg, size_t msg_size);
 Status getOutputInteger(ModelInstance *comp, unsigned vr, int *value, char *msg, size_t msg_size);
 
-/* checks between parameters beyond each one's range (the glue checked those):
- * OK, or Error with the reasons joined by "; " in msg */
+/* Optional hooks, as the Reference-FMUs' config.h switches theirs: a model that has
+ * one says so in config.h (HAS_...); without it the glue does what the Python
+ * PhysicsSlave does by default. */
+
+/* HAS_CHECK_PARAMETERS: checks between parameters beyond each one's range (the glue
+ * checked those): OK, or Error with the reasons joined by "; " in msg (default: none) */
 Status checkParameters(ModelInstance *comp, char *msg, size_t msg_size);
 
-/* the inputs as they are now: OK, or Error with the one-line reason in msg (the
- * slave's check_inputs; checkInputRanges is the default, PhysicsSlave.check_inputs) */
+/* HAS_CHECK_INPUTS: the inputs as they are now: OK, or Error with the one-line reason
+ * in msg (the slave's check_inputs; default checkInputRanges, PhysicsSlave.check_inputs) */
 Status checkInputs(ModelInstance *comp, char *msg, size_t msg_size);
 
-/* the internal substep [s] a communication step is divided into, or 0 if the model
- * has none (PhysicsSlave.substep; its name MODEL_SUBSTEP_NAME, variables.h) */
+/* with MODEL_SUBSTEP_NAME (variables.h): the internal substep [s] a communication
+ * step is divided into (PhysicsSlave.substep) */
 double modelSubstep(ModelInstance *comp);
 
-/* the slave's fast path after a step of length h (SpEhsa.do_step): 1 the state is
- * accepted as the fast path accepts it, 0 refused (the glue names the reason with the
- * full envelope check), -1 no fast path for this step (the glue checks the envelope
- * and every output) */
+/* HAS_FAST_PATH: the slave's fast path after a step of length h (SpEhsa.do_step): 1
+ * the state is accepted as the fast path accepts it, 0 refused (the glue names the
+ * reason with the full envelope check), -1 no fast path for this step (default,
+ * always: the glue checks the envelope and every output) */
 int fastPathAccepts(ModelInstance *comp, double h);
 
-/* a custom envelope entry k (EnvelopeInfo.custom): its value and bounds */
+/* HAS_ENVELOPE_ENTRY: a custom envelope entry k (EnvelopeInfo.custom): its value and
+ * bounds (without it a custom entry reads NaN: every state is outside) */
 void envelopeEntry(ModelInstance *comp, size_t k, double *value, double *lo, double *hi);
 
 /* what a refused step puts back (PhysicsSlave.snapshot/restore; ModelSnapshot in

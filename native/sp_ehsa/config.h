@@ -15,6 +15,12 @@
 
 #define MODEL_IDENTIFIER SpEhsa
 
+/* the optional hooks of native/include/model.h this model has */
+#define HAS_CHECK_PARAMETERS  /* checkParameters: the cross checks */
+#define HAS_CHECK_INPUTS      /* checkInputs: checks beyond the declared ranges */
+#define HAS_FAST_PATH         /* fastPathAccepts: the slave's fast path */
+#define HAS_ENVELOPE_ENTRY    /* envelopeEntry: envelope bounds from the parameters */
+
 typedef struct {
     SpEhsaParams p;       /* the parameters as set (fmu_src/sp_ehsa/params.py TABLE) */
     double x, v, R_load, v_bus;   /* inputs */

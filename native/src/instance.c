@@ -132,8 +132,9 @@ static const VariableInfo *lookup(ModelInstance *comp, unsigned vr, VariableKind
 {
     const VariableInfo *v = findVariable(vr);
     if (v == NULL || v->kind != kind) {
-        logMessage(comp, Error, "value reference %u is not a%s variable of %s", vr,
-                   kind == KIND_REAL ? " Real" : "n Integer", MODEL_NAME);
+        /* word for word the Python's "is not a {kind.__name__} variable" */
+        logMessage(comp, Error, "value reference %u is not a %s variable of %s", vr,
+                   kind == KIND_REAL ? "Real" : "Integer", MODEL_NAME);
         return NULL;
     }
     if (comp->fmiVersion == 3 && kind == KIND_INTEGER && v->enumeration != asEnumeration) {
@@ -431,6 +432,17 @@ Status checkInputRanges(ModelInstance *comp, char *msg, size_t msg_size)
     return OK;
 }
 
+/* the model's input checks (HAS_CHECK_INPUTS) or the declared ranges: 1 refused
+ * (the reason in msg), else 0 */
+static int modelInputsRefused(ModelInstance *comp, char *msg, size_t msg_size)
+{
+#ifdef HAS_CHECK_INPUTS
+    return checkInputs(comp, msg, msg_size) != OK;
+#else
+    return checkInputRanges(comp, msg, msg_size) != OK;
+#endif
+}
+
 /* envelope.violation: the first bound the state breaks, then any output that is not
  * finite; 0 if the state is inside */
 static int diverged(ModelInstance *comp, char *msg, size_t msg_size)
@@ -441,7 +453,11 @@ static int diverged(ModelInstance *comp, char *msg, size_t msg_size)
         const EnvelopeInfo *b = &modelEnvelope[k];
         double value, lo = b->lo, hi = b->hi;
         if (b->custom)
+#ifdef HAS_ENVELOPE_ENTRY
             envelopeEntry(comp, k, &value, &lo, &hi);
+#else
+            value = NAN;
+#endif
         else if (getOutputReal(comp, (unsigned)b->vr, &value, tmp, sizeof tmp) != OK)
             value = NAN;
         if (!(lo <= value && value <= hi))
@@ -478,13 +494,15 @@ Status exitInitialization(ModelInstance *comp)
         if (used >= sizeof msg)
             used = sizeof msg - 1;
     }
+#ifdef HAS_CHECK_PARAMETERS
     if (used == 0 && checkParameters(comp, msg, sizeof msg) != OK)
         used = strlen(msg);
+#endif
     if (used > 0) {
         logMessage(comp, Error, "parameters refused: %s", msg);
         return Error;
     }
-    if (checkInputs(comp, msg, sizeof msg) != OK) {
+    if (modelInputsRefused(comp, msg, sizeof msg)) {
         logMessage(comp, Error, "start values refused: %s", msg);
         return Error;
     }
@@ -555,7 +573,7 @@ Status doStep(ModelInstance *comp, double t, double h)
     Status s;
 
     msg[0] = '\0';
-    if (checkCall(comp, t, h, msg, sizeof msg) || checkInputs(comp, msg, sizeof msg) != OK) {
+    if (checkCall(comp, t, h, msg, sizeof msg) || modelInputsRefused(comp, msg, sizeof msg)) {
         logMessage(comp, Error, "doStep at t = %s s refused: %s", pyRepr(t, a, sizeof a), msg);
         return Error;
     }
@@ -565,7 +583,12 @@ Status doStep(ModelInstance *comp, double t, double h)
     if (s == Error) {
         snprintf(why, sizeof why, "the step failed (%s)", msg);
     } else {
+#ifdef HAS_FAST_PATH
         int fast = fastPathAccepts(comp, h);
+#else
+        int fast = -1;
+        (void)h;
+#endif
         if (fast < 0)
             diverged(comp, why, sizeof why);
         else if (fast == 0 && !diverged(comp, why, sizeof why))

@@ -9,6 +9,9 @@
 
 #define MODEL_IDENTIFIER Trivial
 
+/* the optional hooks of native/include/model.h this model has */
+#define HAS_CHECK_INPUTS      /* checkInputs: checks beyond the declared ranges */
+
 typedef struct {
     TrivialParams p;
     double x, v, R_load, v_bus;   /* inputs */

@@ -22,14 +22,6 @@ Status getOutputInteger(ModelInstance *comp, unsigned vr, int *value, char *msg,
     return Error;
 }
 
-Status checkParameters(ModelInstance *comp, char *msg, size_t msg_size)
-{
-    (void)comp;
-    (void)msg;
-    (void)msg_size;
-    return OK;
-}
-
 /* Trivial.check_inputs: SpEhsa's checks of the time it was written */
 Status checkInputs(ModelInstance *comp, char *msg, size_t msg_size)
 {
@@ -53,27 +45,6 @@ Status checkInputs(ModelInstance *comp, char *msg, size_t msg_size)
         return Error;
     }
     return OK;
-}
-
-double modelSubstep(ModelInstance *comp)
-{
-    (void)comp;
-    return 0.0;
-}
-
-void envelopeEntry(ModelInstance *comp, size_t k, double *value, double *lo, double *hi)
-{
-    (void)comp;
-    (void)k;
-    *value = *lo = *hi = NAN;
-}
-
-/* Trivial takes PhysicsSlave's checked path: the full envelope check */
-int fastPathAccepts(ModelInstance *comp, double h)
-{
-    (void)comp;
-    (void)h;
-    return -1;
 }
 
 void saveSnapshot(ModelInstance *comp, ModelSnapshot *snap)
