@@ -22,6 +22,8 @@ them fail by construction, and they rebuild everything twice).
 from dataclasses import dataclass
 from pathlib import Path
 
+from harness.build import slave_scripts
+
 
 class CatalogueError(Exception):
     """A mutation that cannot be applied as written (its snippet is not in its file
@@ -67,13 +69,16 @@ class Mutation:
         return path
 
 
+#: model -> the fmu_src packages its FMU ships, as each slave script declares them
+#: (``PACKAGES``, its own physics package first; what the build ships)
+_SHIPS = slave_scripts()
+
 #: slave script -> its physics package
-SLAVE_PACKAGE = {"SpEhsa": "sp_ehsa", "BatteryCircuit": "battery", "Motorcycle4Dof": "vehicle",
-                 "RoadProfile": "road"}
+SLAVE_PACKAGE = {model: packages[0] for model, packages in _SHIPS.items()}
 
 #: physics package -> the FMUs that ship it (what a mutation of it must rebuild)
-MODELS = {"sp_ehsa": ("SpEhsa",), "battery": ("BatteryCircuit",), "vehicle": ("Motorcycle4Dof",),
-          "road": ("RoadProfile",), "numerics": ("SpEhsa", "Motorcycle4Dof")}
+MODELS = {package: tuple(m for m, packages in _SHIPS.items() if package in packages)
+          for package in sorted({p for packages in _SHIPS.values() for p in packages})}
 
 #: each list cheapest file first (a killed mutation stops at its first failure)
 _SPEHSA = ["test_spehsa_contract.py", "test_sp_ehsa_physics.py", "test_physics_kills.py",
@@ -217,12 +222,12 @@ CATALOGUE = (
       "return self._resistance(key, self._R_load) * self.i",
       "u_gen reported as the emf behind R_i instead of the terminal voltage"),
     M("spehsa-i_dc-signed", "fmu_src/SpEhsa.py",
-      "getter=lambda s: abs(s.physics.i) if (s.physics is not None and s.physics.mode == 2) else 0.0",
-      "getter=lambda s: s.physics.i if (s.physics is not None and s.physics.mode == 2) else 0.0",
+      "getter=of_physics(lambda a: abs(a.i) if a.mode == 2 else 0.0)",
+      "getter=of_physics(lambda a: a.i if a.mode == 2 else 0.0)",
       "the rectified bus current reported with the generator's sign (negative while extending)"),
     M("spehsa-c_eq_ext-copy-paste", "fmu_src/SpEhsa.py",
-      'getter=lambda s: generator.c_eq(_params(s), _params(s)["R_ext"])),',
-      'getter=lambda s: generator.c_eq(_params(s), _params(s)["R_comp"])),',
+      'getter=of_parameters(lambda p: generator.c_eq(p, p["R_ext"]))),',
+      'getter=of_parameters(lambda p: generator.c_eq(p, p["R_comp"]))),',
       "calculated parameter c_eq_ext copied from c_eq_comp"),
     M("spehsa-coarse-regime-location", "fmu_src/sp_ehsa/absorber.py",
       "MAX_DEPTH = 7 ",
