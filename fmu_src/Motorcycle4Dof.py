@@ -18,7 +18,6 @@ from fmu_src.vehicle.model import Motorcycle
 from fmu_src.vehicle.params import TABLE
 from fmu_src.vehicle.statics import Statics, check, damping_ratio_front, damping_ratio_rear
 
-INPUTS = ("z_road_front", "z_road_rear", "dz_road_front", "dz_road_rear", "F_shock")
 _INF = math.inf
 #: input envelope: road heights [m], road rates [m/s], absorber force [N]
 Z_ROAD_MAX, DZ_ROAD_MAX, F_SHOCK_MAX = 10.0, 100.0, 1.0e6
@@ -158,6 +157,8 @@ VARIABLES = (
         getter=_static(lambda p: damping_ratio_front(p, p["c_fork_ext"]))),
 )
 
+#: the inputs in declaration order: the arguments of Motorcycle.start and .step
+INPUTS = tuple(v.name for v in VARIABLES if v.causality == "input")
 
 _SPEED = "no suspension moves at 100 m/s: a diverging coupling"
 ENVELOPE = (
@@ -233,20 +234,18 @@ class Motorcycle4Dof(PhysicsSlave):
 
     def do_step(self, current_time, step_size):
         # the common case in one test (initialised, in time, a step of bounded cost,
-        # inputs inside their envelope; the comparisons also refuse NaN); anything else
-        # takes PhysicsSlave's checked path
+        # the inputs accepted by the same test as check_inputs', PhysicsSlave's
+        # _read_inputs; the comparisons also refuse NaN); anything else takes
+        # PhysicsSlave's checked path, which names what it refuses
         ph = self.physics
         if ph is not None and 0.0 < step_size <= self._h_fast:
             t = self._t
             tol = TIME_RTOL * (t if t > step_size else step_size)
-            zf, zr, dzf, dzr, F = (self.z_road_front, self.z_road_rear, self.dz_road_front,
-                                   self.dz_road_rear, self.F_shock)
-            if (-tol <= current_time - t <= tol and -Z_ROAD_MAX <= zf <= Z_ROAD_MAX
-                    and -Z_ROAD_MAX <= zr <= Z_ROAD_MAX and -DZ_ROAD_MAX <= dzf <= DZ_ROAD_MAX
-                    and -DZ_ROAD_MAX <= dzr <= DZ_ROAD_MAX and -F_SHOCK_MAX <= F <= F_SHOCK_MAX):
+            inputs = self._read_inputs(self)
+            if inputs is not None and -tol <= current_time - t <= tol:
                 saved = self.snapshot()
                 try:
-                    msgs = ph.step(zf, zr, dzf, dzr, F, step_size)
+                    msgs = ph.step(*inputs, step_size)
                 except Exception:       # noqa: BLE001 -- refused on the checked path, named
                     self.restore(saved)
                     return super().do_step(current_time, step_size)

@@ -4,12 +4,18 @@ why: 10 % of the step). Here the same steps go through step() and through the re
 composition of those single definitions, and every attribute agrees bit for bit after
 every step: from a grid of start states that covers every regime key, and over runs
 (bumps with contact loss and stops in both rear modes, a rough road with tangent slopes
-(road jumps), steps longer than h_max)."""
+(road jumps), steps longer than h_max).
+
+Motorcycle4Dof's doStep has a fast path too: it accepts inputs by the same compiled test
+as the checked path's check_inputs (fmi.slave.input_reader), checked here against each
+input's declared range."""
 
 import math
 
 import pytest
 
+from fmu_src.BatteryCircuit import BatteryCircuit
+from fmu_src.Motorcycle4Dof import INPUTS, Motorcycle4Dof
 from fmu_src.fmi.table import defaults
 from fmu_src.vehicle.model import Motorcycle
 from fmu_src.vehicle.params import TABLE
@@ -122,3 +128,67 @@ def test_the_written_out_step_agrees_on_a_grid_of_every_regime(veh):
     every = {(tf, tr, fd, fs, rd, rs) for tf in (0, 1) for tr in (0, 1) for fd in fdirs for fs in (-1, 0, 1)
              for rd in rdirs for rs in (-1, 0, 1)}
     assert keys == every, sorted(every - keys)
+
+
+def _initialised_slave():
+    s = Motorcycle4Dof(instance_name="fast_path")
+    s.setup_experiment(0.0)
+    s.enter_initialization_mode()
+    s.exit_initialization_mode()
+    return s
+
+
+def _probes(var):
+    """Values of one input: its bounds and either side of them, zero, non-finite, not a number."""
+    lo, hi = var.lo, var.hi
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return (0.0, 1, 1e300, -1e300, math.nan, math.inf, -math.inf, None, "0.0")
+    return (lo, hi, math.nextafter(lo, 0.0), math.nextafter(hi, 0.0), math.nextafter(lo, -math.inf),
+            math.nextafter(hi, math.inf), 0.0, 1, math.nan, math.inf, -math.inf, None, "0.0")
+
+
+@pytest.mark.parametrize("slave", [Motorcycle4Dof, BatteryCircuit], ids=["Motorcycle4Dof", "BatteryCircuit"])
+def test_the_one_input_test_agrees_with_each_declared_range(slave):
+    """PhysicsSlave's compiled input test accepts a value of each input exactly when its
+    declaration's Var.check does (at, inside and outside the range, NaN, infinities, no
+    number), and check_inputs refuses by it with Var.check's words."""
+    inputs = [v for v in slave.VARIABLES if v.causality == "input"]
+    assert inputs
+    for var in inputs:
+        for value in _probes(var):
+            s = slave(instance_name="inputs")
+            setattr(s, var.name, value)
+            ok = var.check(value) is None
+            values = s._read_inputs(s)
+            assert (values is not None) == ok, (var.name, value)
+            assert values is None or values == tuple(getattr(s, v.name) for v in inputs)
+            assert s.check_inputs() == var.check(value), (var.name, value)
+
+
+def test_the_fast_and_the_checked_path_accept_the_same_inputs():
+    """Motorcycle4Dof's doStep takes its fast path on the inputs PhysicsSlave._read_inputs
+    accepts, the test check_inputs uses: each input at, inside and outside its declared
+    range (and NaN, infinities, no number) against Var.check. A refused input gets the
+    checked path's message naming it and the state stays; an accepted one steps."""
+    inputs = [v for v in Motorcycle4Dof.VARIABLES if v.causality == "input"]
+    assert [v.name for v in inputs] == list(INPUTS)
+    for var in inputs:
+        assert math.isfinite(var.lo) and math.isfinite(var.hi), var.name    # a declared range each
+        for value in _probes(var):
+            s = _initialised_slave()
+            setattr(s, var.name, value)
+            ok = var.check(value) is None
+            assert (s._read_inputs(s) is not None) == ok, (var.name, value)
+            assert (s.check_inputs() is None) == ok, (var.name, value)
+            y0 = s.physics.y
+            s.log_queue.clear()
+            checked = []
+            s.check_call = lambda *a, s=s: checked.append(a) or type(s).check_call(s, *a)
+            stepped = s.do_step(0.0, 1e-3)
+            named = any(f"input {var.name} = {value!r}" in m.msg for m in s.log_queue)
+            if ok:      # (a 10 m road step may still leave the state's envelope: refused so)
+                assert not checked and not named, (var.name, value)
+                assert s.physics.t == (1e-3 if stepped else 0.0)
+            else:
+                assert checked and named and not stepped, (var.name, value)
+                assert s.physics.y == y0 and s.physics.t == 0.0
