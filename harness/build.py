@@ -12,6 +12,7 @@ GUID derived from the content, and rewrites the archive (sorted entries, fixed
 timestamps), so that the same sources give byte-identical FMUs.
 """
 
+import ast
 import hashlib
 import importlib.util
 import json
@@ -31,23 +32,53 @@ ROOT = Path(__file__).resolve().parent.parent
 SRC = ROOT / "fmu_src"
 FMUS = ROOT / "fmus"
 
-#: model name -> physics packages (under fmu_src) it ships besides ``fmi``
-MODELS = {
-    "SpEhsa": ("sp_ehsa", "numerics"),
-    "Motorcycle4Dof": ("vehicle", "numerics"),
-    "BatteryCircuit": ("battery",),
-    "RoadProfile": ("road",),
-}
+#: the modules at the top of fmu_src every FMU ships (the package marker and the
+#: parameter-table type its physics declares its table with), and the FMI glue
+SHARED_MODULES = ("__init__.py", "params_table.py")
+SHARED_PACKAGES = ("fmi",)
+
+
+
+def declared_packages(script):
+    """The packages (under fmu_src) the slave script ``script`` ships besides the shared
+    ones: its module-level ``PACKAGES = (...)``, read with ``ast`` (the slave is not
+    imported); None if it declares none."""
+    tree = ast.parse(Path(script).read_text(), filename=str(script))
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "PACKAGES"
+                                                for t in node.targets):
+            return tuple(ast.literal_eval(node.value))
+    return None
+
+
+def slave_scripts(src=SRC):
+    """model name -> its declared packages, for every slave script at the top of ``src``
+    (a script that declares ``PACKAGES`` is an FMU; the shared modules declare none)."""
+    out = {}
+    for script in sorted(Path(src).glob("*.py")):
+        packages = declared_packages(script)
+        if packages is not None:
+            out[script.stem] = packages
+    return out
+
+
+#: model name -> the physics packages (under fmu_src) it ships besides the shared ones:
+#: each slave's own ``PACKAGES``, its physics package first
+MODELS = slave_scripts()
+
 
 def _spec(model, script=None, packages=None):
     script = Path(script) if script else SRC / f"{model}.py"
-    packages = tuple(packages) if packages is not None else MODELS[model]
-    return script, ("fmi",) + packages
+    if packages is None:
+        packages = declared_packages(script)
+        if packages is None:
+            raise ValueError(f"{script.name} declares no PACKAGES (the fmu_src packages its FMU ships)")
+    return script, SHARED_PACKAGES + tuple(packages)
 
 
 def _source_files(model, script=None, packages=None):
     script, pkgs = _spec(model, script, packages)
-    files = [script, SRC / "__init__.py"]
+    files = [script] + [SRC / m for m in SHARED_MODULES]
     for pkg in pkgs:
         files += sorted(p for p in (SRC / pkg).rglob("*.py") if "__pycache__" not in p.parts)
     return files
@@ -75,7 +106,8 @@ def _stage(model, where, script=None, packages=None):
     src_script, pkgs = _spec(model, script, packages)
     dest = where / pkg
     dest.mkdir()
-    shutil.copy2(SRC / "__init__.py", dest / "__init__.py")
+    for module in SHARED_MODULES:
+        shutil.copy2(SRC / module, dest / module)
     for sub in pkgs:
         shutil.copytree(SRC / sub, dest / sub, ignore=shutil.ignore_patterns("__pycache__"))
     text = src_script.read_text()
@@ -97,7 +129,8 @@ def build_model(model, dest_dir=FMUS, script=None, packages=None):
     """Build ``fmus/<model>.fmu`` (or into ``dest_dir``); return its path.
 
     ``script``/``packages`` build a slave that is not in MODELS (the benchmark's
-    trivial slave) through the same pipeline. The build runs in a fresh interpreter:
+    trivial slave) through the same pipeline; ``packages`` defaults to what the
+    script declares (``PACKAGES``). The build runs in a fresh interpreter:
     a process that has run a pythonfmu FMU holds that FMU's vendored copy of
     ``pythonfmu`` (which has no binaries) under the installed package's name.
     """

@@ -26,7 +26,7 @@ from fmu_src.RoadProfile import RoadProfile
 from fmu_src.battery.circuit import Circuit
 from fmu_src.battery.params import DEFAULTS as BATTERY
 from fmu_src.fmi import state as fmu_state
-from fmu_src.fmi.table import defaults
+from fmu_src.params_table import defaults
 from fmu_src.road.params import TABLE as ROAD_TABLE
 from fmu_src.road.profile import Road
 from fmu_src.sp_ehsa.absorber import ENERGY_TERMS, Absorber, absorber_state_names

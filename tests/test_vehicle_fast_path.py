@@ -16,7 +16,7 @@ import pytest
 
 from fmu_src.BatteryCircuit import BatteryCircuit
 from fmu_src.Motorcycle4Dof import INPUTS, Motorcycle4Dof
-from fmu_src.fmi.table import defaults
+from fmu_src.params_table import defaults
 from fmu_src.vehicle.model import Motorcycle
 from fmu_src.vehicle.params import TABLE
 

@@ -4,7 +4,11 @@ with a message, and save the full internal state.
 
 A slave subclasses ``PhysicsSlave`` and provides:
 
-- ``TABLE``: the parameter table (``fmi.table.Param``), declared as parameters;
+- ``TABLE``: the parameter table (``params_table.Param``), declared as parameters;
+- ``CROSS_CHECK``: the rules between parameters, ``cross_check(p) -> list of reasons``
+  (one line each, naming the parameters and values; empty if ``p`` is admissible), a
+  function of the FMU's physics or params module, declared as
+  ``staticmethod(cross_check)``; it sees every value inside its own range;
 - ``VARIABLES``: inputs, outputs and calculated parameters (``Var``);
 - ``make_physics(params)``: build the physics object from validated parameters;
 - ``physics_step(t, h)``: advance it; return a list of warning texts;
@@ -38,8 +42,8 @@ from pythonfmu.variables import Integer, Real
 
 from . import state as fmu_state
 from .envelope import violation
+from .references import declaration_order
 from .refusal import Refused, refuse
-from .table import declaration_order
 
 _CAUSALITY = {
     "input": Fmi2Causality.input,
@@ -64,7 +68,7 @@ class Var:
     calculated parameters); inputs are plain attributes of the slave. ``lo``/``hi``
     (inclusive; infinite: none) go into the model description as min/max, so a host
     can see the range the slave accepts (the slave checks it itself). ``display_unit``
-    and ``items`` are model-description metadata, as for ``fmi.table.Param``.
+    and ``items`` are model-description metadata, as for ``params_table.Param``.
     ``release``: 0 for the variables of the first release; a variable added later gets
     the next release number and its value reference after all earlier ones.
     """
@@ -159,10 +163,11 @@ class PhysicsSlave(Fmi2Slave):
     STATE = ()
     ENVELOPE = ()
     SUBSTEP = None
+    CROSS_CHECK = None
 
     @classmethod
     def declarations(cls):
-        """Parameters and variables in value-reference order (``table.declaration_order``)."""
+        """Parameters and variables in value-reference order (``declaration_order``)."""
         return declaration_order(cls.TABLE, cls.VARIABLES)
 
     def __init__(self, **kwargs):
@@ -225,10 +230,7 @@ class PhysicsSlave(Fmi2Slave):
         params = self.parameters()
         problems = [r for r in (p.check(params[p.name]) for p in self.TABLE) if r]
         if not problems:  # cross-checks assume every value is in its range
-            try:
-                problems = self.check_parameters(params)
-            except Exception as e:      # noqa: BLE001
-                problems = [f"parameter check failed ({type(e).__name__}: {e})"]
+            problems = self.check_parameters(params)
         if problems:
             self._fail(f"parameters refused: {'; '.join(problems)}")
         reason = self.check_inputs()
@@ -267,8 +269,16 @@ class PhysicsSlave(Fmi2Slave):
         return tuple((b,) + b.resolve(params) for b in cls.ENVELOPE)
 
     def check_parameters(self, params):
-        """Cross-parameter checks beyond each range; list of reasons."""
-        return []
+        """The slave's ``CROSS_CHECK`` on ``params`` (every value already inside its
+        range), as a list of reasons; a check that raises is itself the reason. Called
+        wherever parameters take effect: exitInitializationMode and setFMUstate, which
+        log and refuse."""
+        if self.CROSS_CHECK is None:
+            return []
+        try:
+            return list(self.CROSS_CHECK(params))
+        except Exception as e:      # noqa: BLE001 -- a refusal, never a crash
+            return [f"parameter check failed ({type(e).__name__}: {e})"]
 
     def check_inputs(self):
         """None, or the reason the first input out of its declared range is refused
