@@ -8,7 +8,9 @@ is lost on restore, silently until a round trip happens to pass through a state 
 matters. So for every physics class, over runs through its regimes:
 
 - every attribute a step writes (an instance attribute whose value changes, or a new
-  one) is declared, or is named below as not state with the reason;
+  one) is declared, or is named below as not state with the reason; and, whether a run
+  reaches it or not, every attribute a method assigns outside the set-up from the
+  parameters (``__init__``, ``_derive``) is so too (read from the class's source);
 - every declared name is readable and is written by a step or set at (re)start;
 - the declaration is enough: a fresh object given the declared state of one half-way
   through a run, as the blob's bytes carry it, continues it bit for bit, every attribute
@@ -16,7 +18,10 @@ matters. So for every physics class, over runs through its regimes:
 - each slave saves what its physics class declares.
 """
 
+import ast
+import inspect
 import math
+import textwrap
 
 import pytest
 
@@ -206,6 +211,41 @@ def test_every_attribute_a_step_writes_is_declared_state(cls):
     assert not missing, f"{cls.__name__} steps write {sorted(missing)}, which its state does not declare"
     # the exceptions are real: each one is written (else it is a stale entry here)
     assert set(NOT_STATE[cls]) <= written | CACHES[cls], sorted(set(NOT_STATE[cls]) - written)
+
+
+#: the methods that set up an object from its parameters: what they assign is fixed by
+#: the parameters (a fresh object rebuilds it), not state
+SETUP = {"__init__", "_derive"}
+
+
+def _assigned(cls):
+    """{attribute: methods} of the ``self.<attribute>`` assignments (plain, augmented,
+    annotated, of an item or a slice of it) in the methods of ``cls`` outside SETUP."""
+    found = {}
+    for fn in ast.walk(ast.parse(textwrap.dedent(inspect.getsource(cls)))):
+        if not isinstance(fn, ast.FunctionDef) or fn.name in SETUP:
+            continue
+        for node in ast.walk(fn):
+            if isinstance(node, ast.Assign):
+                targets = node.targets
+            elif isinstance(node, (ast.AugAssign, ast.AnnAssign)):
+                targets = [node.target]
+            else:
+                continue
+            for t in targets:
+                for e in ast.walk(t):
+                    if isinstance(e, ast.Attribute) and isinstance(e.value, ast.Name) and e.value.id == "self":
+                        found.setdefault(e.attr, set()).add(fn.name)
+    return found
+
+
+@pytest.mark.parametrize("cls", CLASSES, ids=[c.__name__ for c in CLASSES])
+def test_every_attribute_a_method_assigns_is_declared_state(cls):
+    known = set(DECLARED[cls]) | set(NOT_STATE[cls]) | CACHES[cls]
+    assigned = _assigned(cls)
+    missing = {k: sorted(v) for k, v in assigned.items() if k not in known}
+    assert not missing, f"{cls.__name__} assigns {missing} (attribute: methods), which its state does not declare"
+    assert set(DECLARED[cls]) & set(assigned), "no declared attribute found assigned: the parse proves nothing"
 
 
 @pytest.mark.parametrize("cls", CLASSES, ids=[c.__name__ for c in CLASSES])
