@@ -249,10 +249,32 @@ REPRODUCERS = {
 }
 
 
-@pytest.mark.parametrize("case", REPRODUCERS.values(), ids=REPRODUCERS.keys())
-def test_reproducer(pool, case):
-    """Each reproducer keeps the host alive and every property of fuzz_runner holds."""
+#: what the host must see for the reproducers of parameters the numerics cannot honour
+#: (energy from nothing, NaN, a bare ZeroDivisionError, a step that never ended before):
+#: exitInitializationMode refused, and a log line naming each variable, the value sent
+#: and the bound of its documented range (the README table) it breaks
+EXPECTED_LOG = {
+    "spehsa-L_i-1e-300": ["parameters refused: L_i = 1e-300 H is out of range: must be >= 1e-05"],
+    "spehsa-eta-1e-300": ["parameters refused: eta_pp = 1e-300 is out of range: must be >= 0.5; eta_ec = 1e-300"
+                          " is out of range: must be >= 0.5; eta_mul = 1e-300 is out of range: must be >= 0.5"],
+    "spehsa-eta_mul-subnormal": ["parameters refused: eta_mul = 5e-324 is out of range: must be >= 0.5"],
+    # J_pl .. J_mul may be 0 (massless stages); the rotor may not: the drivetrain needs a mass
+    "spehsa-no-inertia": ["parameters refused: J_gen = 0.0 kg.m2 is out of range: must be >= 1e-07"],
+    "spehsa-h_max-1e-300": ["parameters refused: h_max = 1e-300 s is out of range: must be >= 1e-06"],
+}
+
+
+@pytest.mark.parametrize("name", REPRODUCERS)
+def test_reproducer(pool, name):
+    """Each reproducer keeps the host alive and every property of fuzz_runner holds; those
+    of EXPECTED_LOG are refused at exitInitializationMode with exactly that message."""
+    case = REPRODUCERS[name]
     if case["fmu"] not in FMU_NAMES:  # only with SPEHSA_FUZZ_FMUS naming a partial build
         pytest.skip(f"{case['fmu']}.fmu is not in {FMUS}")
-    pool.check({"params": {}, **case})
+    result = pool.check({"params": {}, **case})
     pool.flush()
+    if name in EXPECTED_LOG:
+        assert [-1, "init", "Fatal"] in result["trace"], result["trace"]     # exitInitializationMode
+        assert not any(s in ("OK", "Warning") for _, _, s in result["trace"]), result["trace"]  # no step taken
+        for needle in EXPECTED_LOG[name]:
+            assert any(line.startswith("Error: " + needle) for line in result["log"]), (needle, result["log"])

@@ -9,6 +9,7 @@ inputs, reading outputs after a refusal. The rules themselves are docs/hosts.md,
 
 import json
 import math
+import re
 import subprocess
 import sys
 import textwrap
@@ -313,6 +314,81 @@ def test_a_diverging_coupled_system_fails_instead_of_printing_1e30():
     line = [ln for ln in out.splitlines() if ln.startswith("fine")][0]
     F_max, x_max = map(float, line.split()[1:])
     assert F_max < 1e5 and x_max < 0.05
+
+
+#: per FMU: parameters (in range), warm-up inputs, the inputs that drive the state out of
+#: its envelope, the step, and the envelope variable that trips (with its range as the
+#: message writes it): a 1 m stroke jump at 100 m/s over 20 ms (SpEhsa: 1.3 MN); 1 kA into
+#: a 1 mF link whose dump path takes 10 A (BatteryCircuit); a class H road of waviness 4
+#: fading in at 100 km/h... 360 km/h (RoadProfile: 100 m within 0.3 s); a meganewton on
+#: the shock (Motorcycle4Dof)
+ENVELOPE_CASES = {
+    "SpEhsa": ({}, {"x": 0.02, "v": 0.05}, {"x": 1.04, "v": 100.0}, 0.02, "F", "N", (-1e6, 1e6)),
+    "BatteryCircuit": ({"R_dump": 1000.0, "R_slope": 100.0, "C_bus": 1e-3}, {"i_in": 5.0}, {"i_in": 1000.0},
+                       1e-3, "v_bus", "V", (0.0, 1000.0)),
+    "RoadProfile": ({"road_class": 8, "waviness": 4.0, "n_min": 1e-4, "n_max": 0.01, "length": 2e4, "dx": 1.0,
+                     "ramp": 100.0, "speed": 360.0}, {}, {}, 1e-3, "z_front", "m", (-100.0, 100.0)),
+    "Motorcycle4Dof": ({}, {"F_shock": 100.0}, {"F_shock": 1e6}, 1e-3, "v_shock", "m/s", (-100.0, 100.0)),
+}
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_a_state_leaving_its_envelope_is_refused_by_each_fmu(name):
+    """Each FMU through FMPy directly (not the SSP): ten normal steps, then inputs that
+    drive its state out of its envelope. The step is refused with fmi2Discard, the log
+    names the variable, its value (outside the range) and the envelope range; every
+    output and the serialized FMU state are bit for bit as after the last accepted step
+    (the state is put back, the time does not advance: the same step is refused again);
+    freeInstance then returns and the process exits cleanly."""
+    params, warm, force, h, var, unit, (lo, hi) = ENVELOPE_CASES[name]
+    rc, out, err = run_child(f"""
+        import json
+        d, md, vr, types = open_fmu({name!r})
+        f = new(d, md)
+        f.setupExperiment(startTime=0.0); f.enterInitializationMode()
+        for k, v in {params!r}.items():
+            setv(f, vr, types, k, v)
+        f.exitInitializationMode()
+        reals = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+        ints = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Integer"]
+        def snapshot():
+            st = f.getFMUstate()
+            blob = bytes(f.serializeFMUstate(st))
+            f.freeFMUstate(st)
+            return f.getReal(reals), f.getInteger(ints), blob
+        for k, v in {warm!r}.items():
+            setv(f, vr, types, k, v)
+        t = 0.0
+        for k in range(10):
+            f.doStep(t, 1e-3); t += 1e-3
+        for k, v in {force!r}.items():
+            setv(f, vr, types, k, v)
+        for k in range(2000):
+            before = snapshot()
+            status = status_of(f.doStep, t, {h!r})
+            if status != 0:
+                break
+            t += {h!r}
+        after = snapshot()
+        again = status_of(f.doStep, t, {h!r})
+        print("RESULT", json.dumps({{"status": status, "again": again, "steps": k, "same_outputs": before[:2] == after[:2],
+                                    "same_blob": before[2] == after[2], "finite": all(math.isfinite(x) for x in after[0])}}))
+        f.terminate(); f.freeInstance(); gc.collect()
+        print("freed")
+    """)
+    assert_clean(rc, out, err)
+    assert out.rstrip().endswith("freed")
+    result = json.loads(out.split("RESULT ", 1)[1].splitlines()[0])
+    assert result["status"] == 2 and result["again"] == 2, result           # fmi2Discard, twice
+    assert result["same_outputs"] and result["same_blob"] and result["finite"], result
+    lines = [ln for ln in out.splitlines() if "left its envelope" in ln]
+    assert lines, out[-2000:]
+    m = re.search(r"refused: (\w+) = (\S+) (\S+) left its envelope \[(\S+), (\S+)\] (\S+) ", lines[0])
+    assert m, lines[0]
+    assert (m.group(1), m.group(3), m.group(6)) == (var, unit, unit), lines[0]
+    assert (float(m.group(4)), float(m.group(5))) == (lo, hi), lines[0]
+    assert not lo <= float(m.group(2)) <= hi, lines[0]
+    assert "[ERROR]" in lines[0] and "the state is left as it was before the step" in lines[0]
 
 
 # ---------------------------------------------------------------- 1. pools, exit
