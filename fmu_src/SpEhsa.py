@@ -33,6 +33,14 @@ V_BUS_MAX = 1.0e3
 #: k_stop = 0, a metre past the stroke is a diverging coupling)
 X_PAST = 1.0
 X_MIN, X_MAX = -X_PAST, 1.0 + X_PAST
+#: a communication step longer than H_REFUSE h_warn is refused (fmi2Discard). The inputs
+#: are held over a step (x along its first-order hold, v, R_load, v_bus constant): a
+#: host stepping 10x past the validated coupling step is sampling the stroke too coarsely
+#: (FMPy's simulate_fmu steps at its output_interval: 0.25 s gave E_mech = 221 J for 12 J),
+#: and a warning would reach it only with logging on. A run whose inputs really are
+#: constant over long steps raises h_warn (up to 10 s). A step is compared with the limit
+#: to TIME_RTOL, as the communication point is: FMPy's 0.02 s steps are t_(k+1) - t_k
+H_REFUSE = 10.0
 
 
 VARIABLES = (
@@ -157,6 +165,17 @@ class SpEhsa(PhysicsSlave):
         return fmu_state.check_books(E, ("elec", "fric", "copper", "diode", "belt", "stop"),
                                      E["mech"] - E["elec"] - loss - stored,
                                      abs(E["mech"]) + E["elec"] + abs(loss) + abs(stored), 0.1)
+
+    def check_call(self, current_time, step_size):
+        reason = super().check_call(current_time, step_size)
+        if reason is None:
+            h_warn = self.physics.p["h_warn"]
+            if step_size > H_REFUSE * h_warn * (1.0 + TIME_RTOL):     # hosts' t_(k+1) - t_k: a few ulps
+                return (f"communication step {step_size!r} s exceeds {H_REFUSE:g} h_warn = {H_REFUSE * h_warn:g} s:"
+                        " the inputs are held over a step, so a stroke moving within it is lost; shorten the step"
+                        " (FMPy simulate_fmu steps at output_interval), or raise h_warn if the inputs are"
+                        " constant over the step")
+        return reason
 
     def check_inputs(self):
         for name in ("x", "v"):

@@ -391,6 +391,53 @@ def test_a_state_leaving_its_envelope_is_refused_by_each_fmu(name):
     assert "[ERROR]" in lines[0] and "the state is left as it was before the step" in lines[0]
 
 
+LONG_STEP_CHILD = """
+    import numpy as np
+    from fmpy import simulate_fmu
+    t = np.arange(0.0, 2.0005, 1e-3)
+    w = 2 * np.pi * 2.0
+    sig = np.array(list(zip(t, 0.02 + 0.01 * np.sin(w * t), 0.01 * w * np.cos(w * t))),
+                   dtype=[("time", float), ("x", float), ("v", float)])
+    py, native = FMUS_DIR + "/SpEhsa.fmu", FMUS_DIR + "/native/fmi2/SpEhsa.fmu"
+    def run(fmu, dt, **kw):
+        r = simulate_fmu(fmu, stop_time=2.0, output_interval=dt, input=sig, output=["E_mech"], **kw)
+        return float(r["time"][-1]), float(r["E_mech"][-1])
+    print("LONG", *run(py, 0.25, debug_logging=True))
+    print("FINE", *run(py, 1e-3), *run(py, 0.02))
+    print("RAISED", *run(py, 0.25, start_values={"h_warn": 0.1}))
+    try:
+        run(native, 0.25)
+        print("NATIVE finished")
+    except Exception as e:
+        print("NATIVE raised:", e)
+    print("DEFAULT", float(simulate_fmu(py)["time"][-1]))
+"""
+
+
+def test_a_step_longer_than_ten_h_warn_is_refused_in_simulate_fmu():
+    """FMPy's simulate_fmu steps a co-simulation FMU at its output_interval: 0.25 s with
+    the stroke held over each step gave E_mech = 221 J for 12 J, with a warning only the
+    debug log showed. Now a step longer than 10 h_warn (20 ms) is refused before any
+    physics: the Python FMU returns fmi2Discard, on which pythonfmu's binary reports the
+    slave terminated, so FMPy ends the run at the last accepted time (t = 0 here) and the
+    log names the step and the limit; the native FMU returns fmi2Error and FMPy raises.
+    1 ms (the DefaultExperiment) and 20 ms (FMPy's t_(k+1) - t_k, a few ulps above
+    0.02) run through; raising h_warn to 0.1 s lets 0.25 s steps through."""
+    rc, out, err = run_child(f"FMUS_DIR = {str(FMUS)!r}\n" + textwrap.dedent(LONG_STEP_CHILD))
+    assert_clean(rc, out, err)
+    vals = {ln.split()[0]: ln.split()[1:] for ln in out.splitlines()
+            if ln.split()[:1] and ln.split()[0] in ("LONG", "FINE", "RAISED", "DEFAULT")}
+    assert [float(x) for x in vals["LONG"]] == [0.0, 0.0]          # ended at the last accepted time
+    t1, e1, t20, e20 = map(float, vals["FINE"])
+    assert t1 == t20 == 2.0 and abs(e20 - e1) < 0.1 * e1         # 20 ms is taken (and close)
+    assert float(vals["RAISED"][0]) == 2.0
+    assert "NATIVE raised:" in out and "status 3" in out, out[-2000:]
+    assert float(vals["DEFAULT"][0]) == 1.0
+    needle = ("doStep at t = 0.0 s refused: communication step 0.25 s exceeds 10 h_warn = 0.02 s: the inputs are"
+              " held over a step")
+    assert out.count(needle) == 2, out[-3000:]                  # the Python FMU's debug log, the native's log
+
+
 # ---------------------------------------------------------------- 1. pools, exit
 def test_refusals_in_a_process_pool_and_at_exit():
     """Workers of a process pool that meet refusals (start value v_bus = inf with

@@ -122,8 +122,11 @@ TABLE = [
           "numerics: the exact per-regime update is accurate at any step; this bounds regime lag;"
           " bound: 1 us, 1e6 substeps per simulated second (a step may take at most 1e5 of them)",
           1.0e-6, 1.0),
-    Param("h_warn", 2.0e-3, "s", "communication steps longer than this are warned about once",
-          "numerics: coupling through the belt was validated to 2 ms (Gauss-Seidel)", 0.0, 10.0,
+    Param("h_warn", 2.0e-3, "s", "communication steps longer than this are warned about once; longer than"
+          " 10 h_warn are refused",
+          "numerics: coupling through the belt was validated to 2 ms (Gauss-Seidel); the inputs are held over a"
+          " step, so 10 h_warn (20 ms) is the longest step taken: raise h_warn only for inputs constant over"
+          " the step", 0.0, 10.0,
           lo_open=True),
 ]
 

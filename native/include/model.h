@@ -124,6 +124,11 @@ Status checkInputs(ModelInstance *comp, char *msg, size_t msg_size);
  * has none (PhysicsSlave.substep; its name MODEL_SUBSTEP_NAME, variables.h) */
 double modelSubstep(ModelInstance *comp);
 
+/* where config.h defines MODEL_CHECK_STEP: the model's own limit on a communication
+ * step h after the glue's (SpEhsa.check_call): the snprintf length of the reason
+ * written to msg, or 0 if h is accepted */
+int modelCheckStep(ModelInstance *comp, double h, char *msg, size_t msg_size);
+
 /* the slave's fast path after a step of length h (SpEhsa.do_step): 1 the state is
  * accepted as the fast path accepts it, 0 refused (the glue names the reason with the
  * full envelope check), -1 no fast path for this step (the glue checks the envelope

@@ -15,6 +15,10 @@
 
 #define MODEL_IDENTIFIER SpEhsa
 
+/* SpEhsa.check_call: a step longer than MODEL_H_REFUSE h_warn is refused (modelCheckStep) */
+#define MODEL_CHECK_STEP 1
+#define MODEL_H_REFUSE 10.0
+
 typedef struct {
     SpEhsaParams p;       /* the parameters as set (fmu_src/sp_ehsa/params.py TABLE) */
     double x, v, R_load, v_bus;   /* inputs */

@@ -126,6 +126,19 @@ void envelopeEntry(ModelInstance *comp, size_t k, double *value, double *lo, dou
     }
 }
 
+/* SpEhsa.check_call: a step longer than H_REFUSE h_warn is refused */
+int modelCheckStep(ModelInstance *comp, double h, char *msg, size_t msg_size)
+{
+    char a[40];
+    const double h_warn = M(a).p.h_warn;
+    if (!(h > MODEL_H_REFUSE * h_warn * (1.0 + 1.0e-9)))     /* TIME_RTOL: t_(k+1) - t_k is a few ulps off */
+        return 0;
+    return snprintf(msg, msg_size, "communication step %s s exceeds %g h_warn = %g s: the inputs are held over a"
+                    " step, so a stroke moving within it is lost; shorten the step (FMPy simulate_fmu steps at"
+                    " output_interval), or raise h_warn if the inputs are constant over the step",
+                    pyRepr(h, a, sizeof a), MODEL_H_REFUSE, MODEL_H_REFUSE * h_warn);
+}
+
 /* SpEhsa.do_step's fast path, taken for 0 < h <= min(h_warn, MAX_SUBSTEPS h_max)
  * (the call and the inputs already passed the same checks as the checked path's):
  * the forces within +-F_MAX, the rim speed within +-V_MAX G, and d + i + E_mech +

@@ -544,7 +544,11 @@ static int checkCall(ModelInstance *comp, double t, double h, char *msg, size_t 
 #else
     (void)h_sub;
 #endif
+#ifdef MODEL_CHECK_STEP
+    return modelCheckStep(comp, h, msg, msg_size);
+#else
     return 0;
+#endif
 }
 
 /* PhysicsSlave.do_step and _guarded_step */
