@@ -16,7 +16,11 @@ from fmu_src.fmi.getters import of_parameters, physics_attr
 from fmu_src.fmi.slave import PhysicsSlave, Var
 from fmu_src.road import iso8608
 from fmu_src.road.params import TABLE
-from fmu_src.road.profile import Road, cross_check, grid_size, state_names
+from fmu_src.road.profile import Road, cross_check, grid_size
+
+#: the fmu_src packages this FMU ships besides the shared ones (params_table, fmi), its
+#: own physics package first: harness/build.py reads it, so the build has no list of its own
+PACKAGES = ("road",)
 
 
 def _delay(p):
@@ -67,7 +71,7 @@ class RoadProfile(PhysicsSlave):
     version = "0.1.0"
     TABLE = TABLE
     VARIABLES = VARIABLES
-    STATE = state_names()
+    STATE = Road.STATE
     ENVELOPE = ENVELOPE
     CROSS_CHECK = staticmethod(cross_check)
     # model-description metadata (harness/model_description.py writes it; each claim is
