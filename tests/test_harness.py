@@ -207,14 +207,15 @@ def test_every_figure_of_the_paper_is_accounted_for(tmp_path):
 
 def test_a_step_refused_for_leaving_the_envelope_is_told_apart_from_other_refusals():
     """fmi_host raises LeftEnvelope (an FmiError) carrying the FMU, the variable, its
-    value and the time when an FMU refuses a step with its envelope message: 90 m/s
-    into the absorber at a 50 ms step asks for an end-stop force of MN."""
+    value and the time when an FMU refuses a step with its envelope message: 100 m/s
+    into the absorber a metre past its end stop at a 20 ms step (the longest SpEhsa
+    takes, 10 h_warn) asks for an end-stop force of MN."""
     from harness.fmi_host import FmiError, LeftEnvelope, Slave
     s = Slave(ROOT / "fmus" / "SpEhsa.fmu", "envelope")
     try:
-        s.set({"x": 0.02, "v": 90.0})
+        s.set({"x": 1.04, "v": 100.0})
         with pytest.raises(LeftEnvelope) as info:
-            s.step(0.05)
+            s.step(0.02)
         e = info.value
         assert isinstance(e, FmiError)
         assert (e.fmu, e.variable, e.t) == ("SpEhsa.fmu", "F", 0.0)
