@@ -20,6 +20,9 @@
 #define HAS_CHECK_INPUTS      /* checkInputs: checks beyond the declared ranges */
 #define HAS_FAST_PATH         /* fastPathAccepts: the slave's fast path */
 #define HAS_ENVELOPE_ENTRY    /* envelopeEntry: envelope bounds from the parameters */
+/* SpEhsa.check_call: a step longer than MODEL_H_REFUSE h_warn is refused (modelCheckStep) */
+#define MODEL_CHECK_STEP 1
+#define MODEL_H_REFUSE 10.0
 
 typedef struct {
     SpEhsaParams p;       /* the parameters as set (fmu_src/sp_ehsa/params.py TABLE) */
