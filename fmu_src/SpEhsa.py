@@ -12,7 +12,7 @@ from fmu_src.fmi import state as fmu_state
 from fmu_src.fmi.envelope import Bound
 from fmu_src.fmi.slave import MAX_SUBSTEPS, TIME_RTOL, PhysicsSlave, Var
 from fmu_src.sp_ehsa import drivetrain, generator
-from fmu_src.sp_ehsa.absorber import Absorber, absorber_state_names
+from fmu_src.sp_ehsa.absorber import Absorber
 from fmu_src.sp_ehsa.params import TABLE
 
 _INF = float("inf")
@@ -122,7 +122,7 @@ class SpEhsa(PhysicsSlave):
     version = "0.1.0"
     TABLE = TABLE
     VARIABLES = VARIABLES
-    STATE = absorber_state_names()
+    STATE = Absorber.STATE
     ENVELOPE = ENVELOPE
     SUBSTEP = "h_max"
     # model-description metadata (harness/model_description.py writes it; each claim is
@@ -158,8 +158,7 @@ class SpEhsa(PhysicsSlave):
     def _arm(self, physics):
         super()._arm(physics)
         p = physics.p
-        # the fast path's constants: the stroke envelope, the longest step it takes
-        self._x_lo, self._x_hi = -X_PAST, p["stroke"] + X_PAST
+        # the fast path's constants: the longest step it takes, the rim speed bound
         self._h_fast = min(p["h_warn"], MAX_SUBSTEPS * p["h_max"])
         self._u_max = V_MAX * physics.G
 
@@ -176,6 +175,23 @@ class SpEhsa(PhysicsSlave):
                                      abs(E["mech"]) + E["elec"] + abs(loss) + abs(stored), 0.1)
 
     def check_inputs(self):
+        """None, or the reason the first bad input is refused: x within 1 m of the end
+        stops, |v| <= V_MAX, and R_load (load_mode 1) or v_bus (load_mode 2) in range.
+        The one input check of both doStep paths (and of the start values): the common
+        case is one chained test; only a refusal builds the reason."""
+        x, v, lm = self.x, self.v, self.load_mode
+        try:
+            if (-X_PAST <= x <= self.stroke + X_PAST and -V_MAX <= v <= V_MAX
+                    and (lm == 0 or (lm == 1 and 0.0 < self.R_load <= R_LOAD_MAX)
+                         or (lm == 2 and 0.0 <= self.v_bus <= V_BUS_MAX))):
+                return None
+        except TypeError:           # not a number: named below
+            pass
+        return self._input_reason()
+
+    def _input_reason(self):
+        """check_inputs' reasons, case by case (None if there is none: then the chained
+        test and this agree, which tests/test_sp_ehsa_regimes.py checks)."""
         for name in ("x", "v"):
             var = self._INPUTS[name]
             reason = var.check(getattr(self, name))
@@ -195,19 +211,16 @@ class SpEhsa(PhysicsSlave):
 
     def do_step(self, current_time, step_size):
         # the common case in one test; anything unusual takes the checked path. The
-        # STATE of an Absorber holds no container its step changes in place (E is a
-        # new dict each time), so the snapshot is the attrgetter's tuple as it is.
+        # STATE of an Absorber is numbers only (no container), so the snapshot is the
+        # attrgetter's tuple as it is.
         ph = self.physics
         if ph is not None and 0.0 < step_size <= self._h_fast:
             t = self._t
             tol = TIME_RTOL * (t if t > step_size else step_size)
-            x, v, lm = self.x, self.v, self.load_mode
-            if (-tol <= current_time - t <= tol and self._x_lo <= x <= self._x_hi and -V_MAX <= v <= V_MAX
-                    and (lm == 0 or (lm == 1 and 0.0 < self.R_load <= R_LOAD_MAX)
-                         or (lm == 2 and 0.0 <= self.v_bus <= V_BUS_MAX))):
+            if -tol <= current_time - t <= tol and self.check_inputs() is None:
                 saved = self._snap(ph)
                 try:
-                    msgs = ph.step(x, v, self.R_load, self.v_bus, step_size)
+                    msgs = ph.step(self.x, self.v, self.R_load, self.v_bus, step_size)
                 except Exception:       # noqa: BLE001 -- refused below, with the reason
                     return self._guarded_refusal(current_time, step_size, saved)
                 um = self._u_max

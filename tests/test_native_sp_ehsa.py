@@ -4,7 +4,7 @@ variable and output compared after every step.
 
 The C is compiled here into a shared library (gcc, and `python -m ziglang cc` for the
 x86_64 glibc 2.17 target the native FMU ships) with a small probe generated from the
-Python's own lists (params.TABLE, absorber_state_names(), ENERGY_TERMS), so a field
+Python's own lists (params.TABLE, Absorber.STATE, ENERGY_TERMS), so a field
 that one side has and the other lacks fails to compile or to match. The C mirrors the
 Python operation for operation (the matrix exponential included) and links the same
 libm in this process, so the claim is bit-identity: every value equal to the last bit,
@@ -21,7 +21,7 @@ import pytest
 
 from fmu_src.numerics import linalg
 from fmu_src.sp_ehsa import drivetrain, endstop, friction, generator
-from fmu_src.sp_ehsa.absorber import ENERGY_TERMS, Absorber, absorber_state_names
+from fmu_src.sp_ehsa.absorber import ENERGY_TERMS, Absorber
 from fmu_src.sp_ehsa.params import BY_NAME, DEFAULTS, PROTOTYPE, TABLE
 
 from conftest import ROOT
@@ -37,19 +37,19 @@ FLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Wpedantic
 
 # ------------------------------------------------------------------ build
 def _state_fields():
-    """(Python name, C expression) of every number in absorber_state_names(): the
-    dict E expanded over ENERGY_TERMS (C: s.E[TERM_k]); F_mean_prev, which the Python
-    sets to None before the second step, as two numbers (is None, the value or 0);
-    the private _R_load, _v_bus, _Voff as s.R_load, s.v_bus, s.Voff."""
+    """(Python name, C expression) of every number in Absorber.STATE: the energies
+    E_<k> as the array s.E[TERM_k]; F_mean_prev, which the Python sets to None before
+    the second step, as two numbers (is None, the value or 0); V_off as s.Voff."""
     out = []
-    for name in absorber_state_names():
-        if name == "E":
-            out += [(f"E[{k}]", f"a->s.E[TERM_{k}]") for k in ENERGY_TERMS]
+    energies = {"E_" + k: k for k in ENERGY_TERMS}
+    for name in Absorber.STATE:
+        if name in energies:
+            out.append((f"E[{energies[name]}]", f"a->s.E[TERM_{energies[name]}]"))
         elif name == "F_mean_prev":
             out += [("F_mean_prev is None", "!a->s.has_F_mean_prev"),
                     ("F_mean_prev", "a->s.has_F_mean_prev ? a->s.F_mean_prev : 0.0")]
         else:
-            out.append((name, f"a->s.{name.lstrip('_')}"))
+            out.append((name, f"a->s.{'Voff' if name == 'V_off' else name}"))
     return out
 
 
@@ -366,7 +366,7 @@ CASES = {
         P(efficiency_model=0), [(sine(0.01, 3.0), 1e-3, 1.0)],
         lambda a, m: seen(a, "fwd") == {True}),
     "prototype sine, R_load 1 Ohm": (
-        PROTO(), [(sine(0.01, 2.0, R_load=1.0), 1e-3, 1.0)], lambda a, m: a._R_load == 1.0 and a.E_elec > 0),
+        PROTO(), [(sine(0.01, 2.0, R_load=1.0), 1e-3, 1.0)], lambda a, m: a.R_load == 1.0 and a.E_elec > 0),
     "prototype sine, R_load 20 Ohm": (
         PROTO(), [(sine(0.015, 1.5, R_load=20.0), 1e-3, 1.0)], lambda a, m: a.E_elec > 0),
     "prototype sine, R_load 200 Ohm": (
@@ -640,8 +640,7 @@ def test_restored_state_gives_the_same_future_whatever_the_cache_holds(lib):
     ref.run(drive, 1e-3, 0.3)
     c = ref.cs["c"]
     saved = c.save()
-    py_saved = {k: getattr(ref.py, k) for k in absorber_state_names()}
-    py_saved["E"] = dict(py_saved["E"])
+    py_saved = {k: getattr(ref.py, k) for k in Absorber.STATE}
     tail = [drive(0.3 + k * 1e-3) + (1e-3,) for k in range(400)]
     hits = ref.py.stop_hits
     expect = []

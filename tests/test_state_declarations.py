@@ -23,7 +23,7 @@ from fmu_src.battery.params import DEFAULTS as BATTERY
 from fmu_src.fmi.table import defaults
 from fmu_src.road.params import TABLE as ROAD_TABLE
 from fmu_src.road.profile import Road, state_names
-from fmu_src.sp_ehsa.absorber import ENERGY_TERMS, Absorber, absorber_state_names
+from fmu_src.sp_ehsa.absorber import Absorber
 from fmu_src.sp_ehsa.params import parameter_set
 from fmu_src.vehicle.model import Motorcycle, model_state_names
 from fmu_src.vehicle.params import TABLE as VEHICLE_TABLE
@@ -38,7 +38,6 @@ NOT_STATE = {
         "_h": "the step length, read only by the property P (declared)",
     },
     Absorber: {
-        **{f"E_{k}": "behind the property E (declared)" for k in ENERGY_TERMS},
         "_impulse": "scratch of one step, zeroed at its start",
         "_tab_key": "which step length's update cache _tab is",
     },
@@ -158,7 +157,7 @@ def _road_runs():
     return runs
 
 
-DECLARED = {Motorcycle: model_state_names(), Absorber: absorber_state_names(),
+DECLARED = {Motorcycle: model_state_names(), Absorber: Absorber.STATE,
             Circuit: circuit_state_names(), Road: state_names()}
 RUNS = {Motorcycle: _vehicle_runs, Absorber: _absorber_runs, Circuit: _circuit_runs, Road: _road_runs}
 CLASSES = list(RUNS)

@@ -29,9 +29,63 @@ from ..numerics.linalg import expm
 MAX_DEPTH = 7          # regime changes located to h/128
 CACHE_LIMIT = 512      # step lengths (x R_load in mode 1) whose update matrices are kept
 
+LOSS_TERMS = ("gear", "fric", "machine", "copper", "diode", "belt", "stop")
+ENERGY_TERMS = ("mech", "elec") + LOSS_TERMS
+
+#: The regime key's fields in key order, each with the values it takes (see
+#: ``Absorber.regime``). The hot path's integer code is the key as a mixed-radix number
+#: over these fields (pol the lowest digit): ``encode``, ``decode`` and the terms the
+#: hot path adds (``REGIME_TERM``) all derive from this one table.
+REGIME_FIELDS = (("pol", (-1, 1)), ("band", (-1, 0, 1)), ("fwd", (False, True)),
+                 ("cond", (-1, 0, 1)), ("bz", (-1, 0, 1)))
+
+
+def _regime_weights():
+    weights, w = [], 1
+    for _, values in REGIME_FIELDS:
+        weights.append(w)
+        w *= len(values)
+    return tuple(weights), w
+
+
+REGIME_WEIGHTS, N_REGIMES = _regime_weights()          # (1, 2, 6, 12, 36), 108
+#: field -> {value: its term of the code}
+REGIME_TERM = {name: {x: k * w for k, x in enumerate(values)}
+               for (name, values), w in zip(REGIME_FIELDS, REGIME_WEIGHTS)}
+
+
+class Update:
+    """The exact update of one regime over one piece h (``Absorber._update``).
+
+    ``d_row``, ``u_row``, ``i_row``: the next state's rows and ``imp_row`` the belt
+    impulse's, each a 6-vector to dot with z = (d, u, i, v, 1, V_off); then the
+    coefficients of the piece's energy booking, premultiplied as the booking would
+    (same rounding): ``half_dM`` = (M - M0)/2, ``df_hh`` = (B/G - 1) h/2, the friction
+    line ``cf``, ``t0``, the loop resistance ``R`` and ``R_ext`` = R - R_i, ``cc_hh`` =
+    c_c h/2, ``hh`` = h/2; the bridge's conduction ``cond`` and the belt ``contact``.
+    """
+
+    __slots__ = ("d_row", "u_row", "i_row", "imp_row", "half_dM", "df_hh", "cf", "t0", "R", "cond",
+                 "contact", "R_ext", "cc_hh", "hh")
+
+    def __init__(self, **fields):
+        for name in self.__slots__:
+            setattr(self, name, fields.pop(name))
+        if fields:
+            raise TypeError(f"Update has no fields {sorted(fields)}")
+
 
 class Absorber:
     """One SP-EHSA instance. ``p`` is a validated parameter mapping (see params.TABLE)."""
+
+    #: The full internal state: what FMU get/set state saves and restores onto a fresh
+    #: object built from the same parameters (the rest is derived from them, or a cache,
+    #: or scratch of one step). tests/test_state_declarations.py checks it against every
+    #: attribute a step writes. The energies are the accumulators E_<term> themselves.
+    STATE = (("t", "d", "u", "i", "x", "v", "steps", "F_mean", "F_mean_prev", "F_end", "F_belt", "F_stop",
+              "F_out") + tuple("E_" + k for k in ENERGY_TERMS)
+             + ("E_stored0", "P_mech", "P_elec", "P_elec_inst", "outside", "stop_hits", "R_load", "v_bus",
+                "V_off"))
 
     def __init__(self, p):
         self.p = dict(p)
@@ -80,14 +134,15 @@ class Absorber:
         self.i = self._quasi_static_current(key, v, R_load, v_bus)
         self.x = x
         self.v = v
-        self._R_load = R_load
-        self._v_bus = v_bus
-        self._Voff = v_bus + self.Vd
+        self.R_load = R_load        # R_load, v_bus held over the last step
+        self.v_bus = v_bus
+        self.V_off = v_bus + self.Vd
         self.steps = 0
         self.F_mean = 0.0
         self.F_mean_prev = None
         self.F_end = self.F_belt = self.F_stop = self.F_out = 0.0
-        self.E = dict.fromkeys(ENERGY_TERMS, 0.0)
+        for k in ENERGY_TERMS:
+            setattr(self, "E_" + k, 0.0)
         self.E_stored0 = self.stored_energy()
         self.P_mech = 0.0
         self.P_elec = 0.0
@@ -134,60 +189,66 @@ class Absorber:
         return pol, band, fwd, cond, bz
 
     def _make_code(self):
-        """``regime`` as one small integer (``encode`` of its tuple: cheap to compare and
-        hash), for the hot path. A closure over the constants it reads (built once in
-        ``_derive``): no attribute loads, no bound-method call."""
+        """``regime`` fused into one small integer for the hot path: ``encode`` of its
+        key, summed term by term (``REGIME_TERM``) in the same branches as ``regime``
+        (cheap to compare and hash). A closure over the constants it reads (built once
+        in ``_derive``): no attribute loads, no bound-method call, no tuple. It pays:
+        with ``encode(regime(...))`` in its place a 1 ms step of the physics costs
+        51 200 instead of 31 700 instructions (callgrind, the bench_step stroke), as
+        much as the whole rest of the slave. tests/test_sp_ehsa_regimes.py checks
+        ``decode(code(s)) == regime(s)`` for states in every regime and about every
+        boundary between two. (A NaN current, which the slave refuses, reads as
+        cond -1 here and as the threshold test in ``regime``.)"""
         G, eps, mode, hb, kc, cc = self.G, self.eps, self.mode, self.hb, self.kc, self.cc
         use_direction, KgG, Vd = self.use_direction, self.KgG, self.Vd
+        T = REGIME_TERM
+        pol_p, pol_n = T["pol"][1], T["pol"][-1]
+        band_p, band_0, band_n = T["band"][1], T["band"][0], T["band"][-1]
+        fwd_t, fwd_f = T["fwd"][True], T["fwd"][False]
+        cond_p, cond_0, cond_n = T["cond"][1], T["cond"][0], T["cond"][-1]
+        bz_p, bz_0, bz_n = T["bz"][1], T["bz"][0], T["bz"][-1]
 
         def code(d, u, i, v, v_bus):
             w = G * u
-            c = 4 if w > eps else (0 if w < -eps else 2)
-            if u >= 0.0 or mode != 0:
-                c += 1
+            c = band_p if w > eps else (band_n if w < -eps else band_0)
+            c += pol_p if (u >= 0.0 or mode != 0) else pol_n
             if hb == 0.0:
-                c += 72
+                c += bz_p
                 fb = kc * d + cc * (v - u)
             elif d > hb:
-                c += 72
+                c += bz_p
                 fb = kc * (d - hb) + cc * (v - u)
             elif d < -hb:
+                c += bz_n
                 fb = kc * (d + hb) + cc * (v - u)
             else:
-                c += 36
+                c += bz_0
                 fb = 0.0
-            if fb * u >= 0.0 or not use_direction:
-                c += 6
+            c += fwd_t if (fb * u >= 0.0 or not use_direction) else fwd_f
             if mode == 2:
                 if i > 0.0:
-                    c += 24
+                    c += cond_p
                 elif i == 0.0:
                     emf = KgG * u
                     th = v_bus + Vd
-                    c += 24 if emf > th else (0 if emf < -th else 12)
+                    c += cond_p if emf > th else (cond_n if emf < -th else cond_0)
+                else:
+                    c += cond_n
             else:
-                c += 24
+                c += cond_p
             return c
         return code
 
     @staticmethod
     def encode(key):
-        """The ``_code`` integer of a regime tuple (inverse of ``decode``):
-        (pol+1)/2 + 2 (band+1) + 6 fwd + 12 (cond+1) + 36 (bz+1). ``_code`` adds these
-        terms branch by branch; tests/test_sp_ehsa_regimes.py checks on a grid of states
-        through every regime that ``decode(_code(s)) == regime(s)``."""
-        pol, band, fwd, cond, bz = key
-        return (pol + 1) // 2 + 2 * (band + 1) + 6 * int(fwd) + 12 * (cond + 1) + 36 * (bz + 1)
+        """The code integer of a regime key (inverse of ``decode``): the sum of its
+        fields' ``REGIME_TERM``, 0 .. N_REGIMES - 1."""
+        return sum(REGIME_TERM[name][x] for (name, _), x in zip(REGIME_FIELDS, key))
 
     @staticmethod
     def decode(code):
-        """The regime tuple of a ``_code`` integer (see ``encode``)."""
-        pol = 1 if code % 2 else -1
-        band = (code // 2) % 3 - 1
-        fwd = bool((code // 6) % 2)
-        cond = (code // 12) % 3 - 1
-        bz = code // 36 - 1
-        return pol, band, fwd, cond, bz
+        """The regime key of a code integer (see ``encode``)."""
+        return tuple(values[(code // w) % len(values)] for (_, values), w in zip(REGIME_FIELDS, REGIME_WEIGHTS))
 
     def _resistance(self, key, R_load):
         p = self.p
@@ -245,15 +306,14 @@ class Absorber:
         cf, t0 = friction_affine(key[1], self.p["T_cu"], self.p["f_vi"], self.eps)
         hh = 0.5 * h
         R = self._resistance(key, R_load)
-        # energy coefficients premultiplied as the booking would (same rounding):
-        # dM/2, df h/2, R - R_i, c_c h/2, h/2
-        return (rows[0], rows[1], rows[2], imp, (self.M[key[2]] - self.M0) * 0.5,
-                (self.B[key[2]] / self.G - 1.0) * hh, cf, t0, R, key[3], key[4] != 0,
-                R - self.Ri, self.cc * hh, hh)
+        return Update(d_row=rows[0], u_row=rows[1], i_row=rows[2], imp_row=imp,
+                      half_dM=(self.M[key[2]] - self.M0) * 0.5, df_hh=(self.B[key[2]] / self.G - 1.0) * hh,
+                      cf=cf, t0=t0, R=R, cond=key[3], contact=key[4] != 0, R_ext=R - self.Ri,
+                      cc_hh=self.cc * hh, hh=hh)
 
     def _table(self, h):
         """The cache of update matrices for step h (and the current R_load in mode 1)."""
-        ck = (h, self._R_load) if self.mode == 1 else h
+        ck = (h, self.R_load) if self.mode == 1 else h
         tab = self._cache.get(ck)
         if tab is None:
             if len(self._cache) >= CACHE_LIMIT:
@@ -285,10 +345,10 @@ class Absorber:
         # L_i/(R_i + R_load) (6-16 us), far inside a step, so the step's first piece is
         # located as a regime switch at t_k would be (halved down to h/2**MAX_DEPTH),
         # else the trapezoidal books of i^2 would span the jump
-        switched = self.mode == 1 and R_load != self._R_load
-        self._R_load = R_load
-        self._v_bus = v_bus
-        self._Voff = v_bus + self.Vd
+        switched = self.mode == 1 and R_load != self.R_load
+        self.R_load = R_load
+        self.v_bus = v_bus
+        self.V_off = v_bus + self.Vd
         e_mech0 = self.E_mech
         e_elec0 = self.E_elec
         self._impulse = 0.0
@@ -318,15 +378,7 @@ class Absorber:
         self.F_belt = fb
         self.F_end = fb + f_stop_end
         self.F_stop = f_stop_end
-        # force_output(om), written out (a call costs here); tests/test_sp_ehsa_regimes.py
-        # checks F_out against it in every output mode
-        om = self.output_mode
-        if om == 1 or (om == 2 and prev is None):
-            self.F_out = f_mean
-        elif om == 2:
-            self.F_out = 2.0 * f_mean - prev
-        else:
-            self.F_out = self.F_end
+        self.F_out = output_force(self.output_mode, self.F_end, f_mean, prev)
         self.t += h
         self.x = x1
         self.P_mech = (self.E_mech - e_mech0) / h
@@ -359,26 +411,28 @@ class Absorber:
         v = self.v
         d, u, i = self.d, self.u, self.i
         regime_code = self._code
-        code = regime_code(d, u, i, v, self._v_bus)
+        code = regime_code(d, u, i, v, self.v_bus)
         tab = self._tab
-        if self._tab_key != ((h, self._R_load) if self.mode == 1 else h):
+        if self._tab_key != ((h, self.R_load) if self.mode == 1 else h):
             tab = self._table(h)
         upd = tab.get(code)
         if upd is None:
-            upd = tab[code] = self._update(code, self._R_load, h)
-        P0, P1, P2, imp, hdM, dfhh, cf, t0, R, cond, contact, RmRi, cchh, hh = upd
+            upd = tab[code] = self._update(code, self.R_load, h)
+        P0, P1, P2, imp = upd.d_row, upd.u_row, upd.i_row, upd.imp_row
         mode2 = self.mode == 2
         if mode2:  # only the bridge has a voltage input (V_off)
-            z5 = self._Voff
+            z5 = self.V_off
             k0, k1, k2, ki = P0[4] + P0[5] * z5, P1[4] + P1[5] * z5, P2[4] + P2[5] * z5, imp[4] + imp[5] * z5
         else:
             k0, k1, k2, ki = P0[4], P1[4], P2[4], imp[4]
         d1 = P0[0] * d + P0[1] * u + P0[2] * i + P0[3] * v + k0
         u1 = P1[0] * d + P1[1] * u + P1[2] * i + P1[3] * v + k1
         i1 = P2[0] * d + P2[1] * u + P2[2] * i + P2[3] * v + k2
-        if mode2 and cond and i1 * cond < 0.0:
-            i1 = 0.0  # the conducting diode pair blocks as its current reaches zero
-        if depth < MAX_DEPTH and regime_code(d1, u1, i1, v, self._v_bus) != code:
+        if mode2:
+            cond = upd.cond
+            if cond and i1 * cond < 0.0:
+                i1 = 0.0  # the conducting diode pair blocks as its current reaches zero
+        if depth < MAX_DEPTH and regime_code(d1, u1, i1, v, self.v_bus) != code:
             self._advance(0.5 * h, depth + 1)
             self._advance(0.5 * h, depth + 1)
             return
@@ -387,27 +441,29 @@ class Absorber:
         # --- energy of the piece
         G = self.G
         w0, w1 = G * u, G * u1
+        cf, t0, hh = upd.cf, upd.t0, upd.hh
         tf0, tf1 = cf * w0 + t0, cf * w1 + t0
         if self.has_fric:
             self.E_fric += hh * (tf0 * w0 + tf1 * w1)
         Ki = self.Ki
-        self.E_gear += hdM * (u1 * u1 - u * u) + dfhh * ((Ki * i + tf0) * w0 + (Ki * i1 + tf1) * w1)
+        self.E_gear += upd.half_dM * (u1 * u1 - u * u) + upd.df_hh * ((Ki * i + tf0) * w0 + (Ki * i1 + tf1) * w1)
         if self.dK != 0.0:
             self.E_machine += self.dK * hh * (w0 * i + w1 * i1)
         ii = hh * (i * i + i1 * i1)
         if mode2:
             ai = hh * (abs(i) + abs(i1))
-            self.E_copper += R * ii
+            self.E_copper += upd.R * ii
             self.E_diode += self.Vd * ai
-            self.E_elec += self._v_bus * ai
-            self.P_elec_inst = self._v_bus * abs(i1)
+            self.E_elec += self.v_bus * ai
+            self.P_elec_inst = self.v_bus * abs(i1)
         else:
+            R_ext = upd.R_ext
             self.E_copper += self.Ri * ii
-            self.E_elec += RmRi * ii
-            self.P_elec_inst = RmRi * i1 * i1
-        if contact:
+            self.E_elec += R_ext * ii
+            self.P_elec_inst = R_ext * i1 * i1
+        if upd.contact:
             s0, s1 = v - u, v - u1
-            self.E_belt += cchh * (s0 * s0 + s1 * s1)
+            self.E_belt += upd.cc_hh * (s0 * s0 + s1 * s1)
 
     # ------------------------------------------------------------------ outputs
     def stored_energy(self):
@@ -421,26 +477,19 @@ class Absorber:
 
     @property
     def E(self):
-        """Energies [J] by term, as a new dict (the accumulators are the attributes
-        E_mech, E_elec, E_gear, ...: plain attributes cost half a dict entry per update)."""
+        """Energies [J] by term, as a new dict (the accumulators, and the state, are the
+        attributes E_mech, E_elec, E_gear, ...: plain attributes cost half a dict entry
+        per update, and the snapshot of a step reads them without building a dict)."""
         return {k: getattr(self, "E_" + k) for k in ENERGY_TERMS}
-
-    @E.setter
-    def E(self, values):
-        for k in ENERGY_TERMS:
-            setattr(self, "E_" + k, values[k])
 
     def loss_energy(self):
         """All dissipated energy [J]: gears, friction, copper, diodes, machine, belt, stops."""
         return sum(getattr(self, "E_" + k) for k in LOSS_TERMS)
 
     def force_output(self, output_mode):
-        """F [N] as the host should see it (see params ``output_mode``)."""
-        if output_mode == 0:
-            return self.F_end
-        if output_mode == 2 and self.F_mean_prev is not None:
-            return 2.0 * self.F_mean - self.F_mean_prev
-        return self.F_mean
+        """F [N] as the host should see it in ``output_mode`` (``output_force``; step
+        writes the one of the parameter ``output_mode`` to F_out)."""
+        return output_force(output_mode, self.F_end, self.F_mean, self.F_mean_prev)
 
     def terminal_voltage(self):
         """Generator terminal voltage [V] (emf less the internal drop)."""
@@ -449,9 +498,9 @@ class Absorber:
         if self.mode == 2:
             if self.i == 0.0:
                 return emf
-            return math.copysign(self._v_bus + self.Vd, self.i)
+            return math.copysign(self.v_bus + self.Vd, self.i)
         key = self.regime(self.d, self.u, self.i, self.v, 0.0)
-        return (self._resistance(key, self._R_load) - p["R_i"]) * self.i
+        return (self._resistance(key, self.R_load) - p["R_i"]) * self.i
 
     # ------------------------------------------------------- continuous reference
     def belt_force(self, d, u, v):
@@ -482,12 +531,14 @@ class Absorber:
                 for r in range(3)]
 
 
-LOSS_TERMS = ("gear", "fric", "machine", "copper", "diode", "belt", "stop")
-ENERGY_TERMS = ("mech", "elec") + LOSS_TERMS
 
+def output_force(output_mode, F_end, F_mean, F_mean_prev):
+    """F [N] on the mounts as the host sees it (params ``output_mode``): 0 the force at
+    the step's end, 1 the step's mean, 2 the mean extrapolated one step,
+    2 F_mean - F_mean_prev (the mean until there is a previous step)."""
+    if output_mode == 0:
+        return F_end
+    if output_mode == 2 and F_mean_prev is not None:
+        return 2.0 * F_mean - F_mean_prev
+    return F_mean
 
-def absorber_state_names():
-    """Attributes that make up the full internal state (for FMU get/set state)."""
-    return ("t", "d", "u", "i", "x", "v", "steps", "F_mean", "F_mean_prev", "F_end", "F_belt", "F_stop", "F_out",
-            "E", "E_stored0", "P_mech", "P_elec", "P_elec_inst", "outside", "stop_hits",
-            "_R_load", "_v_bus", "_Voff")
