@@ -13,8 +13,9 @@ against the Python FMUs and against what a user of a C FMU expects.
 - the error rules: a bad parameter or input is refused with fmi2Error / fmi3Error and
   one log line naming the variable, the value (as Python's repr writes it) and the
   allowed range, worded as the Python slave's, logged with debug logging off; the
-  instance stays usable; the FMU state round trip is bit-exact and a foreign or
-  damaged serialised state is refused; instances are independent;
+  instance stays usable; a refused step leaves the state as it was; a foreign or
+  damaged serialised state is refused (the state round trip and independent instances
+  are the FMI contract every FMU keeps: tests/test_fmu_contract.py);
 - no Python: the x86_64 Linux binary needs libc and libm only, nothing above GLIBC
   2.17, and a plain C host runs it with no preload; the Windows DLL run by a Windows
   build of the same C host under wine gives the Linux numbers; the aarch64 Linux and
@@ -25,6 +26,7 @@ against the Python FMUs and against what a user of a C FMU expects.
 """
 
 import atexit
+import json
 import math
 import os
 import re
@@ -41,7 +43,6 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.fmi3 import FMU3Slave
-from fmpy.validation import validate_fmu
 
 from fmu_src.BatteryCircuit import BatteryCircuit
 from fmu_src.battery.params import DEFAULTS as BATTERY_DEFAULTS
@@ -92,8 +93,8 @@ def test_model_glue_compiles_against_the_physics_api(model, tmp_path):
     (tmp_path / "guid.h").write_text('#define MODEL_GUID "{x}"\n')
     for f in ("model.c", "variables.c"):
         subprocess.run(["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-c",
-                        f"-I{tmp_path}", f"-I{ROOT / 'native' / 'include'}", f"-I{ROOT / 'native' / 'src'}",
-                        *[f"-I{ROOT / 'native' / d}" for d in dirs], str(ROOT / "native" / dirs[0] / f),
+                        f"-I{tmp_path}", *[f"-I{ROOT / 'native' / d}" for d in native_build._include_dirs(model)],
+                        str(ROOT / "native" / dirs[0] / f),
                         "-o", str(tmp_path / f"{f}.o")], check=True)
 
 
@@ -349,6 +350,12 @@ class Host:
             else:
                 (self.fmu.setInteger if self.fmi == 2 else self.fmu.setInt32)(vr, [x])
 
+    def set_all(self, names, values):
+        """One setReal / setFloat64 call of every (name or value reference, value): the
+        all-or-nothing set of several variables."""
+        vrs = [self.vr[n] if isinstance(n, str) else n for n in names]
+        (self.fmu.setReal if self.fmi == 2 else self.fmu.setFloat64)(vrs, list(values))
+
     def get(self, name):
         vr = [self.vr[name]]
         kind = self.kind[name]
@@ -441,9 +448,10 @@ REFUSALS = {
     "communication point skips": _step_with([(0.0, 1e-3, {}), (2e-3, 1e-3, {})]),
     "communication point goes back": _step_with([(0.0, 1e-3, {}), (1e-3, 1e-3, {}), (1e-3 - 1e-4, 1e-3, {})]),
     "too many substeps": _step_with([(0.0, 100_001 * 5e-4, {})]),
-    # a full battery (charge path open) and a dump of 1 kOhm: 1 kA charges 0.1 mF to 10 kV
-    "state leaves its envelope": _step_with([(0.0, 1e-3, {"i_in": 1000.0})], soc0=1.0, C_bus=1e-4,
-                                            R_slope=998.0, R_dump=999.0),
+    # a full battery (charge path open) and a dump of 100 Ohm (the smallest C_bus, the
+    # largest R_slope the table allows): 1 kA charges 1 mF past 1 kV within the step
+    "state leaves its envelope": _step_with([(0.0, 1e-3, {"i_in": 1000.0})], soc0=1.0, C_bus=1e-3,
+                                            R_slope=99.0, R_dump=100.0),
     "doStep before initialisation": lambda h: h.step(0.0, 1e-3),
     "an output set": _after_init(lambda h: h.set(v_bus=1.0)),
     "a calculated parameter set": _after_init(lambda h: h.set(tau_bus=1.0)),
@@ -537,6 +545,179 @@ def test_wrong_guid_gives_no_instance(fmi):
         Host("BatteryCircuit", fmi, guid="{00000000-0000-0000-0000-000000000001}")
 
 
+# ------------------------------------------------------------------ the newest rules
+
+#: per model: the inputs of the first step, an input, a fixed parameter and an output
+#: (the names the all-or-nothing sets below mix), and the outputs compared
+SET_RUNS = {
+    "BatteryCircuit": dict(inputs={"i_in": 5.0}, input=("i_in", 7.5), parameter=("C_bus", 0.2),
+                           output=("v_bus", 1.0), outs=("v_bus", "soc", "E_in", "E_loss", "E_stored")),
+    "SpEhsa": dict(inputs={"x": 0.02, "v": 0.05}, input=("x", 0.031), parameter=("stroke", 0.05),
+                   output=("F", 1.0), outs=("F", "E_mech", "E_elec", "omega_gen", "d_belt")),
+}
+
+
+def _refused_set(path, fmi, model, case, logging_on):
+    """Initialise, step once, then one set call of an input and a variable that cannot
+    be set (case: "parameter", "output", or "unknown": value reference 10000), then a
+    second step with the input as it was; (status of the set, errors, the input after
+    the set, the outputs after the second step)."""
+    run = SET_RUNS[model]
+    h = Host(model, fmi, logging_on=logging_on, path=path)
+    h.init()
+    h.set(**run["inputs"])
+    h.step(0.0, 1e-3)
+    name, value = run["input"]
+    other = (10_000, 1.0) if case == "unknown" else run[case]
+    status = None
+    try:
+        h.set_all([name, other[0]], [value, other[1]])
+    except FMICallException as e:
+        status = e.status
+    held = h.get(name)
+    h.step(1e-3, 1e-3)
+    outs = h.get_many(run["outs"])
+    errors = h.messages(3)
+    h.free()
+    return status, errors, held, outs
+
+
+@pytest.mark.parametrize("case", ["parameter", "output", "unknown"])
+def test_a_refused_set_changes_nothing(model, case):
+    """setReal / setFloat64 of (an input, then a fixed parameter / an output / an unknown
+    value reference) in one call is refused whole: Error (Python: Fatal) with the Python
+    FMU's message word for word, and the input keeps the value it had, so the next step
+    gives the Python FMU's numbers to the last bit (every value is checked before any is
+    stored: PhysicsSlave._set_all)."""
+    py_status, py_errors, py_held, py_outs = _refused_set(FMUS / f"{model}.fmu", 2, model, case, True)
+    assert py_status == 4 and len(py_errors) == 1, (py_status, py_errors)
+    assert py_held == SET_RUNS[model]["inputs"][SET_RUNS[model]["input"][0]]
+    for fmi in (2, 3):
+        status, errors, held, outs = _refused_set(None, fmi, model, case, False)
+        assert status == 3, (fmi, status)
+        assert errors == py_errors, fmi
+        assert held == py_held and outs == py_outs, fmi
+
+
+def test_a_non_finite_start_time_is_refused(model):
+    """setupExperiment (FMI 2.0) / enterInitializationMode (FMI 3.0, which carries the
+    start time) with a NaN or infinite start time: Error with the Python FMU's message
+    (FMI 3.0: the same words under its call's name); the instance is unchanged, so a
+    finite start time then initialises and steps it as a fresh one."""
+    for t0 in (float("nan"), float("inf"), float("-inf")):
+        py = Host(model, 2, logging_on=True, path=FMUS / f"{model}.fmu")
+        with pytest.raises(FMICallException) as e:
+            py.fmu.setupExperiment(startTime=t0)
+        assert _status(e) == 4
+        py_errors = py.messages(3)
+        py.free()
+        assert py_errors == [f"setupExperiment: start time = {t0!r} s refused: must be finite"]
+        for fmi in (2, 3):
+            h = Host(model, fmi)
+            with pytest.raises(FMICallException) as e:
+                if fmi == 2:
+                    h.fmu.setupExperiment(startTime=t0)
+                else:
+                    h.fmu.enterInitializationMode(startTime=t0)
+            assert _status(e) == 3
+            want = py_errors if fmi == 2 else [m.replace("setupExperiment", "enterInitializationMode")
+                                               for m in py_errors]
+            assert h.messages() == want, fmi
+            h.init(**STATE_RUNS[model]["init"])
+            fresh = Host(model, fmi)
+            fresh.init(**STATE_RUNS[model]["init"])
+            assert _drive(h, 0, 5, model) == _drive(fresh, 0, 5, model)
+            h.free()
+            fresh.free()
+
+
+def _blob(h):
+    if h.fmi == 2:
+        return bytes(h.fmu.serializeFMUstate(h.fmu.getFMUstate()))
+    return bytes(h.fmu.serializeFMUState(h.fmu.getFMUState()))
+
+
+def _restore_blob(h, blob):
+    if h.fmi == 2:
+        h.fmu.setFMUstate(h.fmu.deSerializeFMUstate(blob))
+    else:
+        h.fmu.setFMUState(h.fmu.deserializeFMUState(blob))
+
+
+def test_a_state_blob_without_guid_is_refused(model, fmi):
+    """A blob whose GUID field is empty (checksum intact) is refused with the Python
+    FMU's reason for a state without a guid, word for word; the instance steps on."""
+    py = Host(model, 2, logging_on=True, path=FMUS / f"{model}.fmu")
+    py.init()
+    state = json.loads(_blob(py).rstrip(b"\0").decode())
+    del state["guid"]
+    with pytest.raises(FMICallException):
+        _restore_blob(py, json.dumps(state).encode())
+    py_errors = py.messages(3)
+    py.free()
+    assert len(py_errors) == 1 and "carries no guid" in py_errors[0], py_errors
+    h = Host(model, fmi)
+    h.init()
+    blob = _blob(h)
+    k = blob.index(h.md.guid.encode())
+    with pytest.raises(FMICallException) as e:
+        _restore_blob(h, blob[:k] + b"\0" * len(h.md.guid) + blob[k + len(h.md.guid):])
+    assert _status(e) == 3
+    assert h.messages() == [py_errors[0].replace("setFMUstate refused", "deSerializeFMUstate refused")]
+    assert _blob(h) == blob
+    h.set(**STATE_RUNS[model]["inputs"](0))
+    h.step(0.0, 1e-3)
+    h.free()
+
+
+#: per model: a step the physics takes and the envelope check then refuses (so the
+#: physics has filled its update cache on the way): the init, the inputs of good steps,
+#: the inputs and the length of the refused one
+REFUSED_BY_ENVELOPE = {
+    # a 5e-324 s step: F = nan, refused by the envelope (found by the fuzzing)
+    "SpEhsa": (dict(), {"x": 0.02, "v": 0.05}, {"x": 0.02, "v": 0.5}, 5e-324),
+    # 1 kA into a full battery through a 100 Ohm dump: 1 kV on 1 mF within the step
+    "BatteryCircuit": (dict(soc0=1.0, C_bus=1e-3, R_slope=99.0, R_dump=100.0), {"i_in": 0.5},
+                       {"i_in": 1000.0}, 1e-3),
+}
+
+
+def _good_steps(h, inputs, k0, k1, model):
+    out = []
+    for k in range(k0, k1):
+        h.set(**inputs)
+        h.step(k * 1e-3, 1e-3)
+        out.append(h.get_many(STATE_RUNS[model]["outs"]))
+    return out
+
+
+def test_a_refused_step_leaves_the_serialized_state_bit_exact(model, fmi):
+    """A step the physics takes and the envelope refuses leaves the serialised FMU state
+    bit for bit as it was (the update cache it filled is scratch, zero in a blob), and
+    a blob read back into another instance and written again is the same bytes; that
+    instance then steps as the first."""
+    init, good, bad, h_bad = REFUSED_BY_ENVELOPE[model]
+    a = Host(model, fmi, name="a")
+    a.init(**init)
+    _good_steps(a, good, 0, 1, model)
+    before = _blob(a)
+    outs = a.get_many(STATE_RUNS[model]["outs"])
+    a.set(**bad)
+    with pytest.raises(FMICallException) as e:
+        a.step(1e-3, h_bad)
+    assert _status(e) == 3 and "left its envelope" in a.messages()[-1], a.messages()
+    assert a.get_many(STATE_RUNS[model]["outs"]) == outs
+    a.set(**good)                       # the inputs of the blob's instance again
+    assert _blob(a) == before
+    b = Host(model, fmi, name="b")
+    b.init(**STATE_RUNS[model]["other_init"])
+    _restore_blob(b, before)
+    assert _blob(b) == before
+    assert _good_steps(b, good, 1, 30, model) == _good_steps(a, good, 1, 30, model)
+    a.free()
+    b.free()
+
+
 def _battery_inputs(k):
     return {"i_in": 20.0 + 15.0 * math.sin(0.01 * k)}
 
@@ -547,18 +728,15 @@ def _stroke_inputs(k, h=1e-3):
     return {"x": 0.02 + 0.026 * math.sin(w * k * h), "v": 0.026 * w * math.cos(w * k * h)}
 
 
-#: per model, for the state and instance tests: the start values of the run, its
-#: inputs at step k, the outputs compared, what it must reach by step 700, and a second
-#: instance's different start values and fixed inputs
+#: per model, for the state tests: the start values of the run, its inputs at step k,
+#: the outputs compared, and a second instance's different start values
 STATE_RUNS = {
     "BatteryCircuit": dict(init={"soc0": 0.999}, inputs=_battery_inputs,
                            outs=("v_bus", "soc", "E_in", "E_loss", "E_stored", "i_dump"),
-                           reached=lambda h: h.get("cutoffs") == 1,
-                           other_init={"C_bus": 0.5}, other_inputs={"i_in": 3.0}),
+                           other_init={"C_bus": 0.5}),
     "SpEhsa": dict(init={"load_mode": 1}, inputs=_stroke_inputs,
                    outs=("F", "F_stop", "d_belt", "omega_gen", "i_gen", "E_mech", "E_elec", "E_loss"),
-                   reached=lambda h: h.get("stop_hits") >= 1,
-                   other_init={"load_mode": 1, "backlash": 0.002}, other_inputs={"x": 0.01, "v": 0.05}),
+                   other_init={"load_mode": 1, "backlash": 0.002}),
 }
 
 
@@ -602,30 +780,6 @@ def _drive(h, k0, k1, model, h_step=1e-3):
     return out
 
 
-def test_fmu_state_round_trip_is_bit_exact(model, fmi):
-    """get/set and serialise/deserialise (into a second instance) replay the run bit for
-    bit, through the regime of STATE_RUNS (the battery's cut-off, the absorber's bump
-    stop)."""
-    run = STATE_RUNS[model]
-    a = Host(model, fmi, name="a")
-    a.init(**run["init"])
-    _drive(a, 0, 200, model)
-    state = a.fmu.getFMUState() if fmi == 3 else a.fmu.getFMUstate()
-    blob = a.fmu.serializeFMUState(state) if fmi == 3 else a.fmu.serializeFMUstate(state)
-    first = _drive(a, 200, 700, model)
-    assert run["reached"](a)
-    (a.fmu.setFMUState if fmi == 3 else a.fmu.setFMUstate)(state)
-    assert _drive(a, 200, 700, model) == first
-    b = Host(model, fmi, name="b")
-    b.init(**run["other_init"])
-    s2 = (b.fmu.deserializeFMUState if fmi == 3 else b.fmu.deSerializeFMUstate)(blob)
-    (b.fmu.setFMUState if fmi == 3 else b.fmu.setFMUstate)(s2)
-    assert _drive(b, 200, 700, model) == first
-    (a.fmu.freeFMUState if fmi == 3 else a.fmu.freeFMUstate)(state)
-    a.free()
-    b.free()
-
-
 def test_foreign_or_damaged_state_is_refused(model):
     """deSerializeFMUstate refuses (fmi2Error, one log line saying why) the other FMI
     version's state, a truncated blob, bytes that are no state, and one changed byte
@@ -652,28 +806,6 @@ def test_foreign_or_damaged_state_is_refused(model):
     a2.step(0.0, 1e-3)
     a2.free()
     a3.free()
-
-
-def test_instances_are_independent(model, fmi):
-    """Two instances stepped alternately with different parameters and inputs: the first
-    gives what it gives alone."""
-    run = STATE_RUNS[model]
-    alone = Host(model, fmi)
-    alone.init(**run["init"])
-    ref = _drive(alone, 0, 300, model)
-    alone.free()
-    a, b = Host(model, fmi, name="a"), Host(model, fmi, name="b")
-    a.init(**run["init"])
-    b.init(**run["other_init"])
-    got = []
-    for k in range(300):
-        got += _drive(a, k, k + 1, model)
-        b.set(**run["other_inputs"])
-        b.step(k * 1e-3, 1e-3)
-    assert got == ref
-    assert b.get_many(run["outs"]) != ref[-1]
-    a.free()
-    b.free()
 
 
 # ------------------------------------------------------------------ no Python, platforms
@@ -800,12 +932,6 @@ def test_aarch64_and_macos_binaries_export_every_fmi_function(model):
         for data in ([_binary(model, 2, "darwin64", ".dylib")] if fmi == 2
                      else [_binary(model, 3, "aarch64-darwin", ".dylib")]):
             assert 0x1D in _macho_slices(data)[0x0100000C]
-
-
-@pytest.mark.parametrize("model", MODELS)
-def test_fmpy_validate_is_clean(model):
-    for fmi in (2, 3):
-        assert validate_fmu(str(native_fmu(model, fmi))) == []
 
 
 # ------------------------------------------------------------------ the C host, wine

@@ -10,7 +10,10 @@ overhead alone. ``physics_step`` does nothing and returns no warnings.
 import math
 
 from fmu_src.fmi.slave import PhysicsSlave, Var
-from fmu_src.fmi.table import Param
+from fmu_src.params_table import Param
+
+#: no physics package: the FMU ships the shared modules only (harness/build.py reads it)
+PACKAGES = ()
 
 TABLE = (
     Param("load_mode", 0, "1", "0: R_comp/R_ext by direction, 1: R_load input, 2: bridge onto v_bus",
