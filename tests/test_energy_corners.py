@@ -154,6 +154,18 @@ def test_underdamped_fast_mode():
         assert excess <= ENERGY_RTOL * scale + ENERGY_ATOL, (excess, scale)
 
 
+@pytest.mark.xfail(strict=True, reason="still short: on the bridge (load_mode 2) the loop resistance is R_i"
+                   " alone; at R_i = 0.01 Ohm, K_gen = K_i = 1 the rotor-inductance mode rings at omega_e h_max"
+                   " = 30 and v_bus times the trapezoid of |i| (no power-balance books in load_mode 2) delivers"
+                   " 0.6 % of the books more than it is given; h_max = 2e-4 s holds")
+def test_underdamped_fast_mode_on_the_bridge():
+    """The corner left open: the bridge's books over a substep the mode rings in."""
+    p = {"K_gen": 1.0, "K_i": 1.0, "R_i": 0.01, "L_i": 5e-5, "load_mode": 2}
+    for a in run_spehsa(p, (1e-6, 1e9), 7, 0.003, 30.0, 2e-3, 48.0):
+        excess, residual, scale = books(a)
+        assert excess <= ENERGY_RTOL * scale + ENERGY_ATOL, (excess, scale)
+
+
 # ------------------------------------------------------------------ BatteryCircuit
 _BATTERY = [p for p in BATTERY_TABLE if p.kind == "real"]
 
