@@ -16,16 +16,11 @@ from fmu_src.fmi.getters import of_parameters, physics_attr
 from fmu_src.fmi.slave import PhysicsSlave, Var
 from fmu_src.road import iso8608
 from fmu_src.road.params import TABLE
-from fmu_src.road.profile import Road, cross_check, grid_size
+from fmu_src.road.profile import Road, cross_check, grid_size, rear_delay
 
 #: the fmu_src packages this FMU ships besides the shared ones (params_table, fmi), its
 #: own physics package first: harness/build.py reads it, so the build has no list of its own
 PACKAGES = ("road",)
-
-
-def _delay(p):
-    """The rear wheel's delay [s] behind the front (0 standing still)."""
-    return p["wheelbase"] * 3.6 / p["speed"] if p["speed"] > 0.0 else 0.0
 
 
 def _sigma(p):
@@ -46,7 +41,7 @@ VARIABLES = (
     Var("dz_rear", "output", "m/s", "exact time derivative of z_rear", getter=physics_attr("dz_rear")),
     Var("s", "output", "m", "distance travelled by the front wheel since the start time",
         getter=physics_attr("s")),
-    Var("delay", "calculatedParameter", "s", "rear-wheel delay wheelbase/speed", getter=of_parameters(_delay)),
+    Var("delay", "calculatedParameter", "s", "rear-wheel delay wheelbase/speed", getter=of_parameters(rear_delay)),
     Var("sigma_z", "calculatedParameter", "m",
         "rms height of the synthesised random road over one period (mode 0; 0 otherwise)",
         getter=of_parameters(_sigma, invalid=0.0)),

@@ -165,6 +165,15 @@ def surface(p):
     raise ValueError(f"mode = {mode!r} is not one of {sorted(MODES)}")
 
 
+#: km/h per m/s: ``speed`` is in km/h (the paper's unit), the physics runs in m/s
+KMH = 3.6
+
+
+def rear_delay(p):
+    """The rear wheel's delay [s] behind the front, wheelbase / V (0 standing still)."""
+    return p["wheelbase"] * KMH / p["speed"] if p["speed"] > 0.0 else 0.0
+
+
 class Road:
     """The two wheels on the road. ``p`` is a validated parameter mapping (params.TABLE).
 
@@ -179,7 +188,7 @@ class Road:
 
     def __init__(self, p, t0=0.0):
         self.p = dict(p)
-        self.V = p["speed"] / 3.6                       # m/s
+        self.V = p["speed"] / KMH                       # m/s
         self.wheelbase = p["wheelbase"]                 # m
         self.delay = self.wheelbase / self.V            # s
         self.mode = int(p["mode"])
