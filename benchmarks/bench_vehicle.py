@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Instruction count (callgrind Ir) of one Motorcycle.step, the 4-DOF model's physics alone.
+"""Instruction count (callgrind Ir) of one Motorcycle.step, the 4-DOF model's physics alone
+(``--do-step``: of one Motorcycle4Dof.do_step, the physics with the FMI glue's checks).
 
 The step is what Motorcycle4Dof's doStep spends beyond the FMI glue; bench_step.py
 times SpEhsa, this the vehicle. Cases (1 ms steps, road heights and chord slopes from
@@ -17,7 +18,7 @@ N2 road samples: interpreter start, imports, set-up and the road cancel. ``--roo
 ``git worktree`` of an older commit), for before/after figures of a change; counts
 repeat to a few Ir per step on one machine.
 
-Run: ``.venv/bin/python benchmarks/bench_vehicle.py [--root DIR] [--case NAME ...]``.
+Run: ``.venv/bin/python benchmarks/bench_vehicle.py [--root DIR] [--case NAME ...] [--do-step]``.
 """
 
 import argparse
@@ -62,14 +63,38 @@ for zf, zr, dzf, dzr in samples[:{n}]:
     step(zf, zr, dzf, dzr, F, {h!r})
     F = c * m._kin[7]
 """
+#: the same through the slave (as pythonfmu's binary calls it, less the C side): inputs
+#: set, do_step, its log queue emptied
+SLAVE = """
+from fmu_src.Motorcycle4Dof import Motorcycle4Dof
+s = Motorcycle4Dof(instance_name="bench")
+for k, v in {veh!r}.items():
+    setattr(s, k, v)
+s.setup_experiment(0.0)
+s.enter_initialization_mode()
+s.exit_initialization_mode()
+gc.collect()
+gc.freeze()
+do_step, t, F = s.do_step, 0.0, 0.0
+for zf, zr, dzf, dzr in samples[:{n}]:
+    s.z_road_front, s.z_road_rear, s.dz_road_front, s.dz_road_rear, s.F_shock = zf, zr, dzf, dzr, F
+    if not do_step(t, {h!r}):
+        raise SystemExit("doStep refused")
+    t += {h!r}
+    s.log_queue.clear()
+    F = c * s.physics._kin[7]
+"""
 
 
-def ir(root, case, n, n_max, workdir):
-    """Total Ir of a child process that runs ``n`` steps of ``case`` with root's fmu_src."""
+def ir(root, case, n, n_max, workdir, slave=False):
+    """Total Ir of a child process that runs ``n`` steps of ``case`` with root's fmu_src
+    (``slave``: through Motorcycle4Dof.do_step)."""
     road, veh = CASES[case]
     out = Path(workdir) / f"cg.{case}.{n}.out"
     env = dict(os.environ, PYTHONHASHSEED="0", PYTHONDONTWRITEBYTECODE="1")
     script = CHILD.format(root=str(root), road=road, veh=veh, n=n, n_max=n_max, h=H)
+    if slave:
+        script = script[:script.index("m = Motorcycle(")] + "c = 1000.0\n" + SLAVE.format(veh=veh, n=n, h=H)
     cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", sys.executable, "-c", script]
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=workdir)
     if proc.returncode != 0:
@@ -82,15 +107,18 @@ def main(argv=None):
     ap.add_argument("--root", default=str(ROOT), help="checkout whose fmu_src is counted (default this one)")
     ap.add_argument("--case", nargs="*", default=list(CASES), choices=list(CASES))
     ap.add_argument("--steps", type=int, nargs=2, default=(1000, 4000), metavar=("N1", "N2"))
+    ap.add_argument("--do-step", action="store_true", help="count Motorcycle4Dof.do_step, not Motorcycle.step")
     args = ap.parse_args(argv)
     if shutil.which("valgrind") is None:
         print("valgrind not found")
         return 1
     n1, n2 = args.steps
     with tempfile.TemporaryDirectory(prefix="bench_vehicle_") as tmp:
-        print(f"Motorcycle.step, {H * 1e3:g} ms, Ir per step from {n1} and {n2} steps; fmu_src of {args.root}")
+        what = "Motorcycle4Dof.do_step" if args.do_step else "Motorcycle.step"
+        print(f"{what}, {H * 1e3:g} ms, Ir per step from {n1} and {n2} steps; fmu_src of {args.root}")
         for case in args.case:
-            per = (ir(args.root, case, n2, n2, tmp) - ir(args.root, case, n1, n2, tmp)) / (n2 - n1)
+            per = (ir(args.root, case, n2, n2, tmp, args.do_step)
+                   - ir(args.root, case, n1, n2, tmp, args.do_step)) / (n2 - n1)
             print(f"  {case:8s} {per:9.0f}")
     return 0
 

@@ -113,8 +113,9 @@ def input_reader(variables):
     comparison per input, which also refuses NaN; an infinite bound is a strict one, so
     an infinity is refused; anything that is not a number (a comparison that raises
     TypeError) is refused too. For Motorcycle4Dof's five inputs a call is 3.2 k
-    instructions, a loop over the declarations 6.8 k (callgrind), and its doStep 122.9 k
-    against 121.1 k with the comparisons written out in it."""
+    instructions, a loop over the declarations 6.8 k (callgrind); its doStep costs
+    132.8 k against 131.9 k with the comparisons written out in it (class B road, oil
+    damper: benchmarks/bench_vehicle.py --do-step)."""
     inputs = [v for v in variables if v.causality == "input"]
     names = [f"x{k}" for k in range(len(inputs))]
     tests = []
