@@ -633,6 +633,30 @@ def test_a_refused_integer_set_changes_nothing():
         h.free()
 
 
+@pytest.mark.parametrize("h_step", [1e-3, 5e-3])
+def test_warnings_are_the_python_fmus(model, h_step):
+    """The warnings of a run into the regime of STATE_RUNS (SpEhsa: the stroke left at the
+    end stops; BatteryCircuit: the charge path opening at the cut-off), at 1 ms and at
+    5 ms (SpEhsa: also the h_warn warning, then the physics' texts after it in the same
+    step's log): the Python FMU's, word for word and in order, with logging off."""
+    run = STATE_RUNS[model]
+    n = 700                     # the inputs of step k are those of 1 ms steps: the same regimes
+
+    def warnings(path, fmi, logging_on):
+        h = Host(model, fmi, logging_on=logging_on, path=path)
+        h.init(**run["init"])
+        _drive(h, 0, n, model, h_step)
+        out = h.messages(1)
+        h.free()
+        return out
+    py = warnings(FMUS / f"{model}.fmu", 2, True)
+    regime = {"SpEhsa": "stroke left at", "BatteryCircuit": "charge path opened at"}[model]
+    assert any(m.startswith(regime) for m in py), py
+    assert h_step == 1e-3 or model != "SpEhsa" or "exceeds h_warn" in py[0], py
+    for fmi in (2, 3):
+        assert warnings(None, fmi, False) == py, fmi
+
+
 def test_a_non_finite_start_time_is_refused(model):
     """setupExperiment (FMI 2.0) / enterInitializationMode (FMI 3.0, which carries the
     start time) with a NaN or infinite start time: Error with the Python FMU's message

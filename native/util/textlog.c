@@ -41,7 +41,9 @@ void textlog_add(TextLog *log, const char *fmt, ...)
     log->len += (size_t)n;
 }
 
-char *textlog_tail(TextLog *log, size_t *size)
+/* where a callee's texts go: after the text and a separator; NULL when there is no
+ * room (reads only: the callee's texts may be there already) */
+static char *tail_at(const TextLog *log, size_t *size)
 {
     size_t at = log->len + (log->len > 0 ? 1 : 0);
     if (log->full || log->buf == NULL || at + 1 >= log->size) {
@@ -49,14 +51,21 @@ char *textlog_tail(TextLog *log, size_t *size)
         return NULL;
     }
     *size = log->size - at;
-    log->buf[at] = '\0';
     return log->buf + at;
+}
+
+char *textlog_tail(TextLog *log, size_t *size)
+{
+    char *tail = tail_at(log, size);
+    if (tail != NULL)
+        tail[0] = '\0';
+    return tail;
 }
 
 void textlog_join(TextLog *log, int n)
 {
     size_t room, k;
-    char *tail = textlog_tail(log, &room);
+    char *tail = tail_at(log, &room);     /* the callee's texts are there: do not clear it */
     int written = 0;
 
     if (n < 0) {
