@@ -34,7 +34,7 @@ from fmu_src.fmi import state as fmu_state
 from fmu_src.params_table import defaults
 from fmu_src.road.params import TABLE as ROAD_TABLE
 from fmu_src.road.profile import Road
-from fmu_src.sp_ehsa.absorber import ENERGY_TERMS, Absorber, absorber_state_names
+from fmu_src.sp_ehsa.absorber import Absorber
 from fmu_src.sp_ehsa.params import parameter_set
 from fmu_src.vehicle.model import Motorcycle
 from fmu_src.vehicle.params import TABLE as VEHICLE_TABLE
@@ -49,7 +49,6 @@ NOT_STATE = {
         "_h": "the step length, read only by the property P (declared)",
     },
     Absorber: {
-        **{f"E_{k}": "behind the property E (declared)" for k in ENERGY_TERMS},
         "_impulse": "scratch of one step, zeroed at its start",
         "_tab_key": "which step length's update cache _tab is",
     },
@@ -169,7 +168,7 @@ def _road_runs():
     return runs
 
 
-DECLARED = {Motorcycle: Motorcycle.STATE, Absorber: absorber_state_names(), Circuit: Circuit.STATE,
+DECLARED = {Motorcycle: Motorcycle.STATE, Absorber: Absorber.STATE, Circuit: Circuit.STATE,
             Road: Road.STATE}
 RUNS = {Motorcycle: _vehicle_runs, Absorber: _absorber_runs, Circuit: _circuit_runs, Road: _road_runs}
 CLASSES = list(RUNS)
