@@ -28,6 +28,7 @@ import pytest
 from fmu_src.BatteryCircuit import BatteryCircuit
 from fmu_src.Motorcycle4Dof import Motorcycle4Dof
 from fmu_src.RoadProfile import RoadProfile
+from fmu_src.SpEhsa import SpEhsa
 from fmu_src.battery.circuit import Circuit
 from fmu_src.battery.params import DEFAULTS as BATTERY
 from fmu_src.fmi import state as fmu_state
@@ -287,8 +288,9 @@ def test_the_declared_state_continues_a_run_bit_for_bit(cls):
     COVERED[cls](seen)
 
 
-@pytest.mark.parametrize("slave, cls", [(Motorcycle4Dof, Motorcycle), (BatteryCircuit, Circuit),
-                                        (RoadProfile, Road)], ids=["Motorcycle4Dof", "BatteryCircuit", "RoadProfile"])
+@pytest.mark.parametrize("slave, cls", [(Motorcycle4Dof, Motorcycle), (SpEhsa, Absorber), (BatteryCircuit, Circuit),
+                                        (RoadProfile, Road)],
+                         ids=["Motorcycle4Dof", "SpEhsa", "BatteryCircuit", "RoadProfile"])
 def test_each_slave_saves_the_state_its_physics_class_declares(slave, cls):
     assert slave.STATE is cls.STATE
 
