@@ -30,6 +30,9 @@ Options:
   --callgrind   instruction counts (valgrind --tool=callgrind) of the Port loop for each
                 FMU and load mode: Ir per step from the difference of a 1- and a
                 6-period run (setup cancels). These repeat to a few Ir per step.
+  --cg-physics  instruction counts of Absorber.step alone (the FMU's own package), with
+                the hot path's fused regime code and with the readable
+                encode(regime(...)) in its place: whether the fused form pays.
   --profile     where SpEhsa's step goes (physics parts and glue parts), timed directly.
   --spehsa F    time another SpEhsa build (e.g. one with a proposed change).
 
@@ -364,6 +367,32 @@ for _ in range({periods}):
 c.close()
 """
 
+#: Absorber.step alone, from the FMU's package; ``readable``: the regime code through
+#: ``encode(regime(...))`` instead of the fused closure ``_code``
+CHILD_PHYSICS = r"""
+import gc, importlib, os, sys
+sys.path.insert(0, {bench!r})
+res = os.path.join({unzipped!r}, "resources")
+sys.path.insert(0, res)
+pkg = [p for p in os.listdir(res) if p.startswith("spehsa_")][0]
+from bench_step import R_LOAD, V_BUS, H, stroke_samples
+absorber = importlib.import_module(pkg + ".sp_ehsa.absorber")
+p = importlib.import_module(pkg + ".sp_ehsa.params").parameter_set("motorcycle")
+p["load_mode"] = {lm}
+samples = stroke_samples()
+a = absorber.Absorber(p)
+a.start(samples[0][0], samples[0][1], R_LOAD, V_BUS)
+if {readable}:
+    regime, encode = a.regime, a.encode
+    a._code = lambda d, u, i, v, v_bus: encode(regime(d, u, i, v, v_bus))
+gc.collect()
+gc.freeze()
+step = a.step
+for _ in range({periods}):
+    for x, v in samples:
+        step(x, v, R_LOAD, V_BUS, H)
+"""
+
 CG_DIR = Path(tempfile.gettempdir()) / "bench_step_callgrind"
 
 
@@ -383,9 +412,14 @@ def _prepare_callgrind_fmu(name, fmu):
 
 def _callgrind_ir(name, fmu, unzipped, load_mode, periods):
     """Total Ir of a child process that loads ``fmu`` and runs ``periods`` periods."""
-    out = CG_DIR / f"cg.{name}.lm{load_mode}.p{periods}.out"
     script = CHILD_LOOP.format(root=str(ROOT), bench=str(Path(__file__).resolve().parent),
                                fmu=str(fmu), unzipped=str(unzipped), lm=load_mode, periods=periods)
+    return _callgrind_script(f"cg.{name}.lm{load_mode}.p{periods}.out", script)
+
+
+def _callgrind_script(out_name, script):
+    """Total Ir of ``python -c script`` under callgrind (output CG_DIR/out_name)."""
+    out = CG_DIR / out_name
     # numpy (imported by FMPy) starts OpenBLAS threads whose spinning adds varying counts
     env = dict(os.environ, PYTHONHASHSEED="0", PYTHONDONTWRITEBYTECODE="1", OPENBLAS_NUM_THREADS="1",
                OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
@@ -423,6 +457,32 @@ def callgrind_report(args, spehsa, trivial):
         print(f"  load_mode {lm}: SpEhsa {s:8.0f}   Trivial {t:8.0f}   ratio {s / t:5.3f}"
               f"   goal <= {GOAL}: {'met' if s / t <= GOAL else 'NOT met'}")
     print(f"  inspect with: callgrind_annotate --inclusive=yes {CG_DIR}/cg.SpEhsa.lm0.p{p2}.out")
+
+
+def callgrind_physics_report(args, spehsa):
+    """Ir per step of Absorber.step alone: the fused regime code against the readable."""
+    if shutil.which("valgrind") is None:
+        print("\n--cg-physics: valgrind not found")
+        return
+    from concurrent.futures import ThreadPoolExecutor
+    p1, p2 = args.cg_periods
+    _fmu, unzipped = _prepare_callgrind_fmu("SpEhsa", spehsa)
+    bench = str(Path(__file__).resolve().parent)
+    jobs = [(form, lm, p) for form in ("fused", "readable") for lm in LOAD_MODES for p in (p1, p2)]
+    print(f"\ncallgrind, Absorber.step alone: {len(jobs)} valgrind runs, {args.jobs} at a time ...", flush=True)
+
+    def run(job):
+        form, lm, periods = job
+        script = CHILD_PHYSICS.format(bench=bench, unzipped=str(unzipped), lm=lm, periods=periods,
+                                      readable=form == "readable")
+        return _callgrind_script(f"cg.physics.{form}.lm{lm}.p{periods}.out", script)
+    with ThreadPoolExecutor(args.jobs) as ex:
+        res = dict(zip(jobs, ex.map(run, jobs)))
+    steps = (p2 - p1) * PERIOD
+    print("Ir per step of the physics (the regime code: fused closure _code, or encode(regime(...))):")
+    for lm in LOAD_MODES:
+        f, r = ((res[(form, lm, p2)] - res[(form, lm, p1)]) / steps for form in ("fused", "readable"))
+        print(f"  load_mode {lm}: fused {f:8.0f}   readable {r:8.0f}   the fused form saves {r - f:6.0f}")
 
 
 # ---------------------------------------------------------------------- profile
@@ -588,6 +648,8 @@ def main(argv=None):
     ap.add_argument("--cg-periods", type=int, nargs=2, default=(1, 6), metavar=("P1", "P2"),
                     help="callgrind run lengths in periods; Ir/step from their difference "
                          "(default 1 6)")
+    ap.add_argument("--cg-physics", action="store_true",
+                    help="also count the physics alone, fused and readable regime code (callgrind)")
     ap.add_argument("--jobs", type=int, default=2, help="callgrind runs in parallel (default 2)")
     ap.add_argument("--profile", action="store_true", help="also break SpEhsa's step down")
     ap.add_argument("--profile-rounds", type=int, default=15)
@@ -619,6 +681,8 @@ def main(argv=None):
             profile_report(args, s_code)
         if args.callgrind:
             callgrind_report(args, spehsa, trivial)
+        if args.cg_physics:
+            callgrind_physics_report(args, spehsa)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     if not ok:

@@ -249,3 +249,19 @@ COVERED = {
     or pytest.fail("run misses the cut-off, aux or dump"),
     Road: lambda rs: None,
 }
+
+
+def test_the_absorber_state_is_plain_numbers():
+    """SpEhsa's fast doStep saves the state as the attrgetter's tuple, uncopied, and puts
+    it back on a refusal: that is exact only if every declared value is a number (no
+    container a step could change in place) read from a plain attribute (a property
+    would build its value anew on every step's snapshot, as E did)."""
+    props = {n for n in Absorber.STATE if isinstance(getattr(Absorber, n, None), property)}
+    assert not props, f"properties in Absorber.STATE: {sorted(props)}"
+    for _, p, steps in _absorber_runs():
+        a = Absorber(p)
+        for step in steps[:200]:
+            step(a)
+        kinds = {n: type(getattr(a, n)).__name__ for n in Absorber.STATE
+                 if not isinstance(getattr(a, n), (bool, int, float, type(None)))}
+        assert not kinds, kinds

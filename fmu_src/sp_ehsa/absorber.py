@@ -194,8 +194,8 @@ class Absorber:
         (cheap to compare and hash). A closure over the constants it reads (built once
         in ``_derive``): no attribute loads, no bound-method call, no tuple. It pays:
         with ``encode(regime(...))`` in its place a 1 ms step of the physics costs
-        51 200 instead of 31 700 instructions (callgrind, the bench_step stroke), as
-        much as the whole rest of the slave. tests/test_sp_ehsa_regimes.py checks
+        about 51 000 instead of 31 700 instructions (benchmarks/bench_step.py --cg-physics;
+        the whole FMU step is about 125 000). tests/test_sp_ehsa_regimes.py checks
         ``decode(code(s)) == regime(s)`` for states in every regime and about every
         boundary between two. (A NaN current, which the slave refuses, reads as
         cond -1 here and as the threshold test in ``regime``.)"""
