@@ -1,12 +1,11 @@
-"""What the C-vs-Python physics tests share beyond the compilers (native_compilers.py):
-one C physics object in a ctypes buffer, the side-by-side comparison of a Python
-physics object with one C object per compiler, and the check that the C parameter
-struct is the Python table.
+"""The side-by-side driver of the C-vs-Python physics tests.
 
-tests/test_native_battery.py and tests/test_native_sp_ehsa.py each subclass
-``NativePhysics`` (the names of their C functions, their start/step arguments) and
-``Compare`` (their Python object, its state list ``py_state``); the comparison, the
-bookkeeping of the worst difference and the summary are the same for both.
+tests/test_native_battery.py and tests/test_native_sp_ehsa.py drive the Python physics
+and the C physics (one shared library per compiler, ``native_compilers``) with the same
+calls and compare every state value after each: bit-identity is the claim, so any
+difference counts. This module holds what the two share: the C instance with the
+Python class's interface, the comparison, a named case run through it, and the check
+that the C parameter struct is the Python table.
 """
 
 import ctypes
@@ -20,30 +19,31 @@ def rel_diff(a, b):
     return abs(a - b) / max(abs(a), abs(b))
 
 
-class NativePhysics:
-    """One C physics object in a ctypes buffer. A subclass names its C functions
-    (``SIZEOF``, ``INIT``, ``STEP``, ``START``), its parameter struct and table
-    (``PARAMS``, ``TABLE``) and its state list (``NAMES``); the library has the
-    probe's ``probe_state``, ``probe_sizeof_state``, ``probe_save``, ``probe_restore``."""
+class Native:
+    """One C physics instance in a ctypes buffer, with the Python class's interface
+    (start, step -> (return value, texts)) and the probe's state, save and restore.
+    A model sets ``PREFIX`` (its C functions are PREFIX_init, _start, _step and the
+    probe's probe_sizeof_PREFIX), ``PARAMS`` (the ctypes parameter struct), ``TABLE``
+    (the Python parameter table), ``NAMES`` (the probe's state values) and
+    ``MSG_SIZE`` (the default text buffer)."""
 
-    SIZEOF = INIT = START = STEP = None
-    PARAMS = TABLE = NAMES = None
+    PREFIX = PARAMS = TABLE = None
+    NAMES = ()
     MSG_SIZE = 4096
 
     def __init__(self, lib, p, msg_size=None):
-        msg_size = msg_size or self.MSG_SIZE
         self.lib = lib
-        self.mem = ctypes.create_string_buffer(getattr(lib, self.SIZEOF)())
+        self.mem = ctypes.create_string_buffer(getattr(lib, f"probe_sizeof_{self.PREFIX}")())
         self.params = self.PARAMS(**{q.name: p[q.name] for q in self.TABLE})
-        getattr(lib, self.INIT)(self.mem, ctypes.byref(self.params))
-        self.msg = ctypes.create_string_buffer(msg_size)
+        getattr(lib, f"{self.PREFIX}_init")(self.mem, ctypes.byref(self.params))
+        self.msg = ctypes.create_string_buffer(msg_size or self.MSG_SIZE)
 
-    def start(self, *args):
-        getattr(self.lib, self.START)(self.mem, *args)
+    def start(self, *inputs):
+        getattr(self.lib, f"{self.PREFIX}_start")(self.mem, *inputs)
 
     def step(self, *args):
-        """step(inputs..., h): (return value, list of texts)"""
-        n = getattr(self.lib, self.STEP)(self.mem, *args, self.msg, len(self.msg))
+        """``step(*inputs, h)``: (return value, list of texts)"""
+        n = getattr(self.lib, f"{self.PREFIX}_step")(self.mem, *args, self.msg, len(self.msg))
         text = self.msg.value.decode()
         return n, (text.split("\n") if text else [])
 
@@ -62,24 +62,20 @@ class NativePhysics:
 
 
 class Compare:
-    """Drive a Python physics object and one C object per library side by side; keep
-    per library the worst difference and the number of values not bit-identical. A
-    subclass gives ``NATIVE`` (its NativePhysics), ``NAMES`` and ``py_state(obj)``."""
+    """Drive the Python physics ``py`` and the C instances ``cs`` (library id ->
+    instance) side by side: ``start(*inputs)`` and ``step(*inputs, h, where)`` go to
+    each, the event texts must be equal, and after each call every state value
+    (``py_state(py)`` against each ``c.state()``, named ``names``) is compared. Keeps
+    per library the worst relative difference (value, name, where) and the number of
+    values not bit-identical; ``msgs`` collects the Python's texts."""
 
-    NATIVE = NAMES = None
-
-    def __init__(self, libs, py, p):
-        self.py = py
-        self.cs = {cid: self.NATIVE(L, p) for cid, L in libs.items()}
-        self.worst = dict.fromkeys(libs, (0.0, None, None))
-        self.unequal = dict.fromkeys(libs, 0)
+    def __init__(self, py, cs, py_state, names):
+        self.py, self.cs, self.py_state, self.names = py, cs, py_state, names
+        self.worst = dict.fromkeys(cs, (0.0, None, None))
+        self.unequal = dict.fromkeys(cs, 0)
         self.compared = 0
         self.msgs = []
         self.check("init")
-
-    @staticmethod
-    def py_state(obj):
-        raise NotImplementedError
 
     def check(self, where):
         b = self.py_state(self.py)
@@ -88,26 +84,25 @@ class Compare:
             a = c.state()
             if a == b:
                 continue
-            for name, x, y in zip(self.NAMES, a, b):
+            for name, x, y in zip(self.names, a, b):
                 d = rel_diff(x, y)
                 if d > 0.0:
                     self.unequal[cid] += 1
                     if d > self.worst[cid][0]:
                         self.worst[cid] = (d, name, where)
 
-    def start(self, *args):
-        self.py.start(*args)
+    def start(self, *inputs):
+        self.py.start(*inputs)
         for c in self.cs.values():
-            c.start(*args)
+            c.start(*inputs)
         self.check("start")
 
     def step(self, *args):
-        """step(inputs..., h, where): the same step on every side; the texts and the
-        returned count equal, then every state value compared"""
-        *args, where = args
-        texts = list(self.py.step(*args))
+        """``step(*inputs, h, where)``: one step of h with the inputs, on every side."""
+        *inputs, h, where = args
+        texts = list(self.py.step(*inputs, h))
         for cid, c in self.cs.items():
-            n, ctexts = c.step(*args)
+            n, ctexts = c.step(*inputs, h)
             assert n == len(texts) and ctexts == texts, (cid, where, texts, ctexts)
         self.msgs += texts
         self.check(where)
@@ -121,23 +116,18 @@ class Compare:
                   + (f" ({field} at {where})" if field else ""), end="")
         return max(w[0] for w in self.worst.values())
 
-
-def check_params_struct(lib, params, table):
-    """The C parameter struct (probe_sizeof_params, probe_param_offset/size of entry i)
-    is the ctypes ``params`` laid out from ``table``: one field per entry, same names,
-    order and types."""
-    assert lib.probe_sizeof_params() == ctypes.sizeof(params)
-    for i, q in enumerate(table):
-        f = getattr(params, q.name)
-        assert (lib.probe_param_offset(i), lib.probe_param_size(i)) == (f.offset, f.size), q.name
+    def assert_bit_identical(self, name):
+        """Every value of every library equal to the Python's, to the last bit."""
+        d = self.summary(name)
+        assert d == 0.0 and not any(self.unequal.values()), f"{name}: worst {self.worst}"
 
 
-def run_case(compare, libs, case, name):
-    """A named case (parameters, segments, covers) through ``compare`` (a Compare
-    subclass) over ``libs``: segments ("start", inputs...) start the physics, the rest
-    are ``Compare.run`` arguments; asserts the run reached the regime it is named for
-    (covers(python object, texts)). The Compare, for its summary."""
-    p, segments, covers = case
+def run_case(compare, cases, libs, name):
+    """Case ``name`` of ``cases`` (name -> (parameters, segments, covers)) through
+    ``compare(libs, parameters)``: each segment is ("start", *inputs) or the arguments
+    of its ``run``; ``covers(py, msgs)`` must then hold (the case reached the regime it
+    is named for). Returns the comparison."""
+    p, segments, covers = cases[name]
     cmp = compare(libs, p)
     for seg in segments:
         if seg[0] == "start":
@@ -148,7 +138,10 @@ def run_case(compare, libs, case, name):
     return cmp
 
 
-def assert_bit_identical(cmp, name):
-    """Every value compared was equal to the last bit, for every library."""
-    d = cmp.summary(name)
-    assert d == 0.0 and not any(cmp.unequal.values()), f"{name}: worst {cmp.worst}"
+def assert_params_struct_is_the_table(lib, params_struct, table):
+    """The C parameter struct has one field per table entry, same names (the probe
+    compiles), same order and types (offsets and sizes as ctypes lays out the table)."""
+    assert lib.probe_sizeof_params() == ctypes.sizeof(params_struct)
+    for i, q in enumerate(table):
+        f = getattr(params_struct, q.name)
+        assert (lib.probe_param_offset(i), lib.probe_param_size(i)) == (f.offset, f.size), q.name

@@ -24,7 +24,6 @@ from fmu_src.params_table import check_all
 
 from conftest import ROOT
 import native_compare
-from native_compare import NativePhysics, assert_bit_identical, check_params_struct, run_case
 from native_compilers import compiler_fixtures
 
 SRC = ROOT / "native" / "battery"
@@ -114,12 +113,10 @@ def build(cc, d):
 builds, lib, libs = compiler_fixtures(build, "native_battery")
 
 
-class Native(NativePhysics):
+class Native(native_compare.Native):
     """One C Circuit in a ctypes buffer, with the Python Circuit's interface."""
 
-    SIZEOF, INIT, START, STEP = "probe_sizeof_circuit", "circuit_init", "circuit_start", "circuit_step"
-    PARAMS, TABLE, NAMES = Params, TABLE, NAMES
-    MSG_SIZE = 1 << 20
+    PREFIX, PARAMS, TABLE, NAMES, MSG_SIZE = "circuit", Params, TABLE, NAMES, 1 << 20
 
 
 def py_state(c):
@@ -134,14 +131,12 @@ def py_state(c):
 
 
 class Compare(native_compare.Compare):
-    """The Python circuit and one C circuit per library side by side."""
-
-    NATIVE, NAMES = Native, NAMES
-    py_state = staticmethod(py_state)
+    """The Python circuit beside one C circuit per library (``native_compare.Compare``);
+    the inputs are (i_in,)."""
 
     def __init__(self, libs, p):
         assert not check_all(TABLE, p) and not cross_check(p), "the parameters must be ones the FMU accepts"
-        super().__init__(libs, Circuit(p), p)
+        super().__init__(Circuit(p), {cid: Native(L, p) for cid, L in libs.items()}, py_state, NAMES)
 
     def run(self, i_in, h, t_end):
         t = 0.0
@@ -237,22 +232,17 @@ for _h in STEP_SIZES:
         lambda c, m: c.cutoffs >= 1 and any("charge path closed" in x for x in m))
 
 
-def _run_case(libs, name):
-    return run_case(Compare, libs, CASES[name], name)
-
-
 # ------------------------------------------------------------------ tests
 def test_params_struct_is_the_python_table(lib):
-    """BatteryParams: one field per TABLE entry, same names (the probe compiles),
-    same order and types (offsets and sizes as ctypes lays out the table)."""
-    check_params_struct(lib, Params, TABLE)
+    """BatteryParams: one field per TABLE entry, same names, order and types."""
+    native_compare.assert_params_struct_is_the_table(lib, Params, TABLE)
 
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_c_equals_python_every_step(libs, name):
     """Every state variable, output and event text equal to the last bit after
     every step, with every compiler."""
-    assert_bit_identical(_run_case(libs, name), name)
+    native_compare.run_case(Compare, CASES, libs, name).assert_bit_identical(name)
 
 
 def test_calculated_parameters(lib):

@@ -26,7 +26,6 @@ from fmu_src.sp_ehsa.params import BY_NAME, DEFAULTS, PROTOTYPE, TABLE
 
 from conftest import ROOT
 import native_compare
-from native_compare import NativePhysics, assert_bit_identical, check_params_struct, run_case
 from native_compilers import compiler_fixtures
 
 SRC = ROOT / "native" / "sp_ehsa"
@@ -157,11 +156,10 @@ def build(cc, d):
 builds, lib, libs = compiler_fixtures(build, "native_spehsa")
 
 
-class Native(NativePhysics):
+class Native(native_compare.Native):
     """One C Absorber in a ctypes buffer, with the Python Absorber's interface."""
 
-    SIZEOF, INIT, START, STEP = "probe_sizeof_absorber", "absorber_init", "absorber_start", "absorber_step"
-    PARAMS, TABLE, NAMES = Params, TABLE, NAMES
+    PREFIX, PARAMS, TABLE, NAMES, MSG_SIZE = "absorber", Params, TABLE, NAMES, 4096
 
 
 def py_state(a):
@@ -212,17 +210,15 @@ def seen(a, field):
 
 
 class Compare(native_compare.Compare):
-    """The Python absorber (recording its regimes) and one C absorber per library side
-    by side, started at ``start``."""
-
-    NATIVE, NAMES = Native, NAMES
-    py_state = staticmethod(py_state)
+    """The Python absorber (its regimes recorded, ``regimes_seen``) beside one C
+    absorber per library (``native_compare.Compare``), started at ``start``; the inputs
+    are (x, v, R_load, v_bus)."""
 
     def __init__(self, libs, p, start=(0.02, 0.0, 5.0, 12.0)):
         for q in TABLE:
             assert q.check(p[q.name]) is None, q.check(p[q.name])
         assert p["K_i"] >= p["K_gen"], "the slave refuses K_i < K_gen"
-        super().__init__(libs, regimes_seen(Absorber(p)), p)
+        super().__init__(regimes_seen(Absorber(p)), {cid: Native(L, p) for cid, L in libs.items()}, py_state, NAMES)
         self.start(*start)
 
     def run(self, drive, h, t_end):
@@ -349,6 +345,11 @@ CASES = {
     "R_load switching with steps longer than h_max (2.5 ms)": (
         PROTO(), [(with_R(sine(0.01, 2.0), lambda t: (3.0, 8.0)[int(t / 0.04) % 2]), 2.5e-3, 1.0)],
         lambda a, m: a.E_elec > 0 and a.steps == 400),
+    "R_load switching to an open circuit (the power-balance books of a stiff piece)": (
+        P(load_mode=1), [(with_R(sine(0.01, 2.0), lambda t: (5.0, 1e9)[int(t / 0.01) % 2]), 1e-3, 0.2)],
+        lambda a, m: 0 < a.E_elec < a.E_mech),
+    "open-circuit compression, 3 Ohm extension (the load switches at each reversal)": (
+        P(R_comp=1e9, c_c=2e5), [(sine(0.02, 10.0), 1e-3, 0.2)], lambda a, m: 0 < a.E_elec < a.E_mech),
     "K_i above K_gen (machine loss), viscous friction": (
         P(K_i=0.11, f_vi=2e-5), [(sine(0.01, 2.0), 1e-3, 0.5)], lambda a, m: a.E_machine > 0),
     "no friction (T_cu = f_vi = 0)": (
@@ -394,22 +395,17 @@ for _seed in range(8):
         lambda a, m: a.E_mech != 0.0 and len(a.seen) >= 3)
 
 
-def _run_case(libs, name):
-    return run_case(Compare, libs, CASES[name], name)
-
-
 # ------------------------------------------------------------------ tests
 def test_params_struct_is_the_python_table(lib):
-    """SpEhsaParams: one field per TABLE entry, same names (the probe compiles),
-    same order and types (offsets and sizes as ctypes lays out the table)."""
-    check_params_struct(lib, Params, TABLE)
+    """SpEhsaParams: one field per TABLE entry, same names, order and types."""
+    native_compare.assert_params_struct_is_the_table(lib, Params, TABLE)
 
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_c_equals_python_every_step(libs, name):
     """Every state variable, output and warning text equal to the last bit after
     every step, with every compiler."""
-    assert_bit_identical(_run_case(libs, name), name)
+    native_compare.run_case(Compare, CASES, libs, name).assert_bit_identical(name)
 
 
 def test_long_run_through_cache_clears(libs):
@@ -428,7 +424,7 @@ def test_long_run_through_cache_clears(libs):
             used = c.lib.probe_cache_used(c.mem)
             clears[cid] += used < last[cid]
             last[cid] = used
-    assert_bit_identical(cmp, "long run")
+    cmp.assert_bit_identical("long run")
     assert cmp.py.stop_hits >= 40 and all(n >= 3 for n in clears.values()), (cmp.py.stop_hits, clears)
 
 
@@ -453,7 +449,7 @@ def test_random_inputs_and_steps(libs, seed):
             vb = rng.choice([0.0, 6.0, 12.0, 14.4])
         h = rng.choice([5e-5, 2.5e-4, 1e-3, 1e-3, 1e-3, 3e-3])
         cmp.step(x, v, R, vb, h, f"step {k}")
-    assert_bit_identical(cmp, f"random inputs {seed}")
+    cmp.assert_bit_identical(f"random inputs {seed}")
     assert cmp.py.stop_hits >= 3 and len(cmp.py.seen) >= 6, (cmp.py.stop_hits, cmp.py.seen)
 
 

@@ -32,11 +32,14 @@ piece, no regime change, no stop): _advance and its halving take over otherwise.
 ``a_body`` and ``P`` are worked out on first read after a step (hosts read few outputs).
 
 The written-out common case copies _kinematics, the tyre half of regime() and _outputs()
-into step(): composed of those methods instead, the step costs 8 % more (callgrind,
-benchmarks/bench_vehicle.py: 79.2 k against 73.0 k Ir per step on a class B road with the
-oil damper). tests/test_vehicle_fast_path.py checks step() against that composition bit
-for bit over bumps with contact loss and stops, random roads and long steps: a change to
-one of the three rules must be made in step() too, and that test says where it was not.
+into step(): composed of those methods instead, the step costs 10 % more (callgrind,
+benchmarks/bench_vehicle.py, class B road at 60 km/h: 81.4 k against 74.3 k Ir per step
+with the oil damper, 72.4 k against 65.7 k with F_shock). tests/test_vehicle_fast_path.py
+checks step() against that composition bit for bit, on a grid of start states that takes
+every regime key (tyres off, pulling or pushing; strokes past either stop or inside,
+moving either way or in the dead band) and over bumps with contact loss and stops, random
+roads and long steps: a change to one of the three rules must be made in step() too, and
+that test says where it was not.
 """
 
 import math
@@ -118,6 +121,12 @@ class Motorcycle:
     z_rr), ``u`` (dz_rf, dz_rr, F_shock, 1) held over the last step, ``key`` its end
     regime; ``_kin`` (kinematics()) and the outputs ``s`` = (q, q', z_rf, z_rr),
     ``a_body`` and ``P`` follow from them."""
+
+    #: the attributes FMU get/set state saves and restores: what a step writes, the
+    #: caches apart (tests/test_state_declarations.py holds it to that). ``s``,
+    #: ``a_body`` and ``P`` are the properties, saved as worked out.
+    STATE = ("y", "s", "u", "key", "_kin", "t", "steps", "E", "P", "E_stored0", "a_body", "jumps",
+             "F_tyre_front", "F_tyre_rear")
 
     def __init__(self, p):
         self.p = dict(p)
@@ -535,9 +544,3 @@ class Motorcycle:
             return 0.0
         c = self.p["c_oil_comp"] if self.key[4] > 0 else self.p["c_oil_ext"]
         return c * self._kin[7]
-
-
-def model_state_names():
-    """Attributes that make up the full internal state (for FMU get/set state)."""
-    return ("y", "s", "u", "key", "_kin", "t", "steps", "E", "P", "E_stored0", "a_body", "jumps",
-            "F_tyre_front", "F_tyre_rear")

@@ -71,6 +71,8 @@ static void derive(Absorber *a) {
     a->stroke = p->stroke;
     a->h_max = p->h_max;
     a->Ri = p->R_i;
+    a->Li = p->L_i;
+    a->stiff_hh = 0.5 * ABSORBER_STIFF_PIECE * p->L_i;
     a->dK = p->K_i - p->K_gen;
     a->has_fric = p->T_cu != 0.0 || p->f_vi != 0.0;
     a->output_mode = p->output_mode;
@@ -475,6 +477,16 @@ static int advance(Absorber *a, double h, int depth, int switched, double *impul
         s->E[TERM_elec] += s->v_bus * ai;
         s->P_elec_inst = s->v_bus * fabs(i1);
     } else {
+        if (up->R * hh > a->stiff_hh) {
+            /* more than STIFF_PIECE electrical time constants: where the trapezoid of
+             * i^2 books more than STIFF_EXCESS times the loop's power balance
+             * (converted energy less the inductance's gain), the current was a
+             * transient shorter than the piece: book the balance (absorber._advance) */
+            double eR = a->KgG * hh * (u * i + u1 * i1) + 0.5 * a->Li * (i * i - i1 * i1);
+            if (up->R * ii > ABSORBER_STIFF_EXCESS * eR) {
+                ii = eR > 0.0 ? eR / up->R : 0.0;
+            }
+        }
         s->E[TERM_copper] += a->Ri * ii;
         s->E[TERM_elec] += up->RmRi * ii;
         s->P_elec_inst = up->RmRi * i1 * i1;
