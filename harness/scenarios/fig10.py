@@ -145,8 +145,9 @@ def run(args, out):
     syn = [r for r in recs if r.synthetic]
     if syn:
         backlash = float(syn[0].meta.get("truth_backlash", "nan"))
+        truths = sorted({r.number("truth_T_cu") for r in syn})
         sec.note("The shipped records are SYNTHETIC (data/bench/SYNTHETIC_*.csv): the SpEhsa FMU with "
-                 f"known friction (0.020, {T_CU_PAPER:g}, 0.050 N.m), {backlash * 1e3:g} mm backlash and seeded "
+                 f"known friction ({', '.join(f'{t:g}' for t in truths)} N.m), {backlash * 1e3:g} mm backlash and seeded "
                  "sensor noise. "
                  "Recovering their T_cu verifies the identification procedure; it says nothing about "
                  "the real prototype. A user's own record goes in with --record (format: docs/bench.md).")

@@ -103,7 +103,7 @@ def _point_rows(sec, p, states, rigid):
         sec.add(f"point {label}: active-zone slope (rotor rim speed)", c_theory, a["slope_rotor"], "N.s/m",
                 tol=5.0, note="B K_i K_gen G/(R_i + R_s + R_0); paper: constant")
         sec.add(f"point {label}: active-zone slope (stroke speed)", None, a["slope_stroke"], "N.s/m",
-                note="lower than the rotor's: belt compliance (c/k_c = 19 ms lag)")
+                note=f"lower than the rotor's: belt compliance (c/k_c = {1e3 * c_theory / p['k_c']:.1f} ms lag)")
         sec.add(f"point {label}: mean |F|", None, a["mean_F"], "N")
     sec.add("active-zone slope, largest / smallest of points 1-3 (rotor rim speed)", 1.0,
             spread(_each(states, "slope_rotor")), "1", tol=5.0,
@@ -259,6 +259,7 @@ def _sci(x):
 def _notes(sec, p):
     """How the points, the slopes and the cut-off runs are read."""
     bd = BATTERY_DEFAULTS
+    lag = 1e3 * electrical_slope(p, bus_resistance(bd)) / p["k_c"]
     sec.note("Points 1-3 are separate runs at the nominal capacity, so each is a snapshot at one battery "
              "state, like the paper's; the long run (capacity scaled down so the charge takes seconds, not "
              "hours) is Fig. 19a and passes the same states (marked). The dead-band velocity is the knee of "
@@ -267,7 +268,7 @@ def _notes(sec, p):
              f"T_cu B = {friction_force(p):.1f} N; v_th uses the bus voltage just before conduction.")
     sec.note("The active-zone slope is fitted against the rotor rim speed u = omega_gen/G (the slope of the "
              "electrical damper, which the paper says stays constant) and against the stroke speed. With "
-             f"SpEhsa's belt (k_c {_sci(p['k_c'])} N/m) the rotor lags the stroke by about c/k_c = 19 ms in the active "
+             f"SpEhsa's belt (k_c {_sci(p['k_c'])} N/m) the rotor lags the stroke by about c/k_c = {lag:.1f} ms in the active "
              "zone, so the stroke-speed slope is lower and drifts with the pulse length; with a near-rigid "
              "belt both coincide.")
     sec.note("After the cut-off the dump chopper regulates the bus to the battery's terminal voltage "
