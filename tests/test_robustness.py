@@ -9,6 +9,7 @@ inputs, reading outputs after a refusal. The rules themselves are docs/hosts.md,
 
 import json
 import math
+import os
 import re
 import subprocess
 import sys
@@ -18,6 +19,7 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
+from conftest import require_tool
 from harness.fmi_host import FmiError, Slave
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -471,3 +473,48 @@ def test_refusals_in_a_process_pool_and_at_exit():
     """)
     assert_clean(rc, out, err)
     assert "pool ok 8" in out
+
+
+def _valgrind_records(text):
+    """The error records of a valgrind log, each as its list of lines."""
+    records, current = [], []
+    for line in text.splitlines():
+        body = re.sub(r"^==\d+== ?", "", line)
+        if body.strip():
+            current.append(body)
+        elif current:
+            records.append(current)
+            current = []
+    return records + ([current] if current else [])
+
+
+def test_no_freed_memory_is_used_at_process_exit():
+    """pythonfmu 0.7.0's binary, still mapped at exit, released its static PyState once
+    more from its ELF destructor after the C++ static destructor had freed it (valgrind:
+    "Invalid read of size 4 at finalizePythonInterpreter ... free'd ... in
+    __run_exit_handlers"; a test process aborted now and then with "corrupted
+    double-linked list"). fmu_src/fmi/binary_exit.py releases it at interpreter exit: a
+    host that instantiated, met a Fatal at initialisation, freed, instantiated again,
+    stepped and exited shows no invalid access from an FMU binary."""
+    valgrind = require_tool("valgrind", install="apt-get install valgrind")
+    code = PRELUDE.format(root=str(ROOT), fmus=str(FMUS)) + textwrap.dedent("""
+        d, md, vr, types = open_fmu("SpEhsa")
+        f = new(d, md, 0)
+        f.setupExperiment(startTime=0.0); f.enterInitializationMode()
+        setv(f, vr, types, "load_mode", 2); setv(f, vr, types, "v_bus", float("inf"))
+        assert status_of(f.exitInitializationMode) == 4
+        f.freeInstance()
+        g = new(d, md, 1)
+        g.setupExperiment(startTime=0.0); g.enterInitializationMode(); g.exitInitializationMode()
+        g.doStep(0.0, 1e-3)
+        g.terminate(); g.freeInstance()
+        print("child ok")
+    """)
+    r = subprocess.run([valgrind, "--error-limit=no", "--num-callers=12", sys.executable, "-c", code],
+                       capture_output=True, text=True, timeout=1200, cwd=ROOT,
+                       env={**os.environ, "PYTHONMALLOC": "malloc"})
+    assert r.returncode == 0 and "child ok" in r.stdout, r.stderr[-3000:]
+    binary = re.compile(r"binaries/linux64/\w+\.so\)")
+    bad = [rec for rec in _valgrind_records(r.stderr)
+           if re.match(r"Invalid (read|write|free)", rec[0]) and any(binary.search(x) for x in rec)]
+    assert bad == [], "\n\n".join("\n".join(rec) for rec in bad)

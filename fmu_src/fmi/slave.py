@@ -45,6 +45,7 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Integer, Real
 
 from . import state as fmu_state
+from .binary_exit import release_at_exit
 from .envelope import violation
 from .references import declaration_order
 from .refusal import Refused, refuse
@@ -187,6 +188,7 @@ class PhysicsSlave(Fmi2Slave):
             cls._read_inputs = staticmethod(input_reader(cls.VARIABLES))
         self._copied = ()
         self._fmu_guid = fmu_state.model_guid(self.resources)
+        release_at_exit(self.resources)
         params = {p.name for p in self.TABLE}
         for decl in self.declarations():
             cls = Integer if decl.kind == "integer" else Real
