@@ -28,6 +28,7 @@ import pytest
 from fmu_src.BatteryCircuit import BatteryCircuit
 from fmu_src.Motorcycle4Dof import Motorcycle4Dof
 from fmu_src.RoadProfile import RoadProfile
+from fmu_src.SpEhsa import SpEhsa
 from fmu_src.battery.circuit import Circuit
 from fmu_src.battery.params import DEFAULTS as BATTERY
 from fmu_src.fmi import state as fmu_state
@@ -287,8 +288,9 @@ def test_the_declared_state_continues_a_run_bit_for_bit(cls):
     COVERED[cls](seen)
 
 
-@pytest.mark.parametrize("slave, cls", [(Motorcycle4Dof, Motorcycle), (BatteryCircuit, Circuit),
-                                        (RoadProfile, Road)], ids=["Motorcycle4Dof", "BatteryCircuit", "RoadProfile"])
+@pytest.mark.parametrize("slave, cls", [(Motorcycle4Dof, Motorcycle), (SpEhsa, Absorber), (BatteryCircuit, Circuit),
+                                        (RoadProfile, Road)],
+                         ids=["Motorcycle4Dof", "SpEhsa", "BatteryCircuit", "RoadProfile"])
 def test_each_slave_saves_the_state_its_physics_class_declares(slave, cls):
     assert slave.STATE is cls.STATE
 
@@ -302,3 +304,19 @@ COVERED = {
     or pytest.fail("run misses the cut-off, aux or dump"),
     Road: lambda rs: None,
 }
+
+
+def test_the_absorber_state_is_plain_numbers():
+    """SpEhsa's fast doStep saves the state as the attrgetter's tuple, uncopied, and puts
+    it back on a refusal: that is exact only if every declared value is a number (no
+    container a step could change in place) read from a plain attribute (a property
+    would build its value anew on every step's snapshot, as E did)."""
+    props = {n for n in Absorber.STATE if isinstance(getattr(Absorber, n, None), property)}
+    assert not props, f"properties in Absorber.STATE: {sorted(props)}"
+    for _, p, steps in _absorber_runs():
+        a = Absorber(p)
+        for step in steps[:200]:
+            step(a)
+        kinds = {n: type(getattr(a, n)).__name__ for n in Absorber.STATE
+                 if not isinstance(getattr(a, n), (bool, int, float, type(None)))}
+        assert not kinds, kinds
