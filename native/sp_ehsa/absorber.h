@@ -18,7 +18,7 @@
  * Its parts:
  *   p      the parameters (set by absorber_init, fixed afterwards);
  *   G .. Ki  derived from p alone (absorber._derive);
- *   s      the state proper: everything absorber.absorber_state_names() lists, the
+ *   s      the state proper: everything Absorber.STATE lists, the
  *          outputs included. Saving and restoring s (a plain struct copy) saves and
  *          restores the FMU state bit-exactly: s is all that a step reads or writes
  *          besides p, the derived values and the cache;
@@ -75,7 +75,7 @@
 enum { TERM_mech, TERM_elec, TERM_gear, TERM_fric, TERM_machine, TERM_copper, TERM_diode,
        TERM_belt, TERM_stop, N_TERMS };
 
-/* the state proper: absorber.absorber_state_names(), in that order */
+/* the state proper: Absorber.STATE, in that order */
 typedef struct {
     double t;               /* time since start [s] */
     double d;               /* belt stretch [m] */
@@ -98,9 +98,9 @@ typedef struct {
     double P_elec_inst;     /* electrical power at the end of the last piece [W] */
     int outside;            /* the stroke is outside [0, stroke] (0/1) */
     long long stop_hits;    /* excursions out of the stroke */
-    double R_load;          /* _R_load: R_load held over the last step [Ohm] */
-    double v_bus;           /* _v_bus: v_bus held over the last step [V] */
-    double Voff;            /* _Voff: v_bus + 2 V_f [V] */
+    double R_load;          /* R_load held over the last step [Ohm] */
+    double v_bus;           /* v_bus held over the last step [V] */
+    double Voff;            /* V_off: v_bus + 2 V_f [V] */
 } AbsorberState;
 
 /* absorber._update's value: next-state rows P[r] and the impulse row imp, each
