@@ -402,6 +402,15 @@ def run_case(case):
         if status >= DISCARD and not logged_since(n_log):
             violations.append(f"{where(k, op)}: returned {STATUS[status]} without a message")
 
+    def check_unchanged(k, op, what, out0, blob0):
+        """The outputs and the serialized state are as they were before the call."""
+        _, out1 = inst.read_all()
+        blob1 = inst.blob()
+        if out0 is not None and out1 is not None and not _same(out0, out1):
+            violations.append(f"{where(k, op)}: {what} changed outputs: " + "; ".join(_changed(out0, out1)))
+        elif blob0 != blob1:
+            violations.append(f"{where(k, op)}: {what} changed the FMU state: " + _blob_diff(blob0, blob1))
+
     def check_outputs(k, op, what):
         s, out = inst.read_all()
         if s > WARNING:
@@ -507,14 +516,7 @@ def run_case(case):
                 # without a word, or applied (now or at the next state restore), it is a defect
                 if s == OK and not logged_since(n_log):
                     violations.append(f"{where(k, op)}: {what} returned OK without a message")
-                _, out1 = inst.read_all()
-                blob1 = inst.blob()
-                if out0 is not None and out1 is not None and not _same(out0, out1):
-                    violations.append(f"{where(k, op)}: {what} ({STATUS[s]}) changed outputs: "
-                                      + "; ".join(_changed(out0, out1)))
-                elif blob0 != blob1:
-                    violations.append(f"{where(k, op)}: {what} ({STATUS[s]}) changed the FMU state: "
-                                      + _blob_diff(blob0, blob1))
+                check_unchanged(k, op, f"{what} ({STATUS[s]})", out0, blob0)
                 continue
             if s <= WARNING:
                 if kind == "step":
@@ -522,14 +524,7 @@ def run_case(case):
                 check_outputs(k, op, what)
                 continue
             # refused: nothing may have changed
-            _, out1 = inst.read_all()
-            blob1 = inst.blob()
-            if out0 is not None and out1 is not None and not _same(out0, out1):
-                violations.append(f"{where(k, op)}: {what} was refused ({STATUS[s]}) but changed outputs: "
-                                  + "; ".join(_changed(out0, out1)))
-            elif blob0 != blob1:
-                violations.append(f"{where(k, op)}: {what} was refused ({STATUS[s]}) but changed the FMU state: "
-                                  + _blob_diff(blob0, blob1))
+            check_unchanged(k, op, f"{what} was refused ({STATUS[s]}) but", out0, blob0)
             if s == ERROR:
                 stepping = False
             continue
