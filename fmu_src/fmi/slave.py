@@ -47,6 +47,7 @@ from pythonfmu.variables import Integer, Real
 from . import state as fmu_state
 from .binary_exit import release_at_exit
 from .envelope import violation
+from .find_class import hold_for_find_class
 from .references import declaration_order
 from .refusal import Refused, refuse
 
@@ -170,6 +171,13 @@ class PhysicsSlave(Fmi2Slave):
     ENVELOPE = ()
     SUBSTEP = None
     CROSS_CHECK = None
+
+    def __init_subclass__(cls, **kwargs):
+        """A slave class is made: at an import, or in pythonfmu's re-run of its module
+        at every instantiation, whose release of the module's dictionary this balances
+        (``fmi.find_class``)."""
+        super().__init_subclass__(**kwargs)
+        hold_for_find_class(cls)
 
     @classmethod
     def declarations(cls):
