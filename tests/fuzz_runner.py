@@ -2,14 +2,16 @@
 
 A *case* is plain data (JSON with NaN/Infinity), so that any failure can be replayed:
 
-    {"fmu": "SpEhsa", "params": {"L_i": 1e-300}, "start": {"x": 0.02},
+    {"fmu": "SpEhsa", "fmus": "fmus/native/fmi3", "params": {"L_i": 1e-300}, "start": {"x": 0.02},
      "ops": [{"op": "set", "values": {"x": 0.021}}, {"op": "step", "h": 0.001}, ...]}
 
-The child (``python tests/fuzz_runner.py --serve``, or ``--replay CASE.json`` by hand)
-loads the FMU through FMPy's ``FMU2Slave``, instantiates it with logging on, sets the
-parameters and start values, initialises, runs the operations, and always ends with
-``fmi2FreeInstance`` (as FMPy and most hosts do, after a failure too). After every call
-it checks:
+``fmus`` names the build (a directory of FMUs, fmus/ when absent); the FMU's model
+description says which FMI version drives it. The child (``python tests/fuzz_runner.py
+--serve``, or ``--replay CASE.json`` by hand) loads the FMU through FMPy's ``FMU2Slave`` or
+``FMU3Slave`` (``fuzz_host``: the same calls in either version), instantiates it with
+logging on, sets the parameters and start values, initialises at the start time ``t0``,
+runs the operations, and always ends with freeInstance (as FMPy and most hosts do, after a
+failure too). The properties are the same for both versions; after every call it checks:
 
 - **finite when OK**: after a doStep, a state restore or an initialisation that returned
   OK or Warning, every output (and calculated parameter) can be read with status OK and
@@ -31,11 +33,15 @@ it checks:
   only before) changes no output and not the state blob, whatever it returns, and is not
   taken with OK in silence;
 - **refusals are statuses**: doStep never returns Fatal (it can refuse with Discard or
-  Error; Fatal means an exception escaped into pythonfmu), and a communication point
-  further than ``COMM_TOL`` from the FMU's time is not accepted;
+  Error; Fatal means an exception escaped into pythonfmu), no call of an FMU not built
+  with pythonfmu returns Fatal (the native FMUs refuse with Error and stay usable), and a
+  communication point further than ``COMM_TOL`` from the FMU's time is not accepted;
+- **doStep's outputs** (FMI 3.0): no early return, no event to handle, no request to
+  terminate with OK, and ``lastSuccessfulTime`` the end of a step taken, inside a step
+  refused with Discard (``step_output_faults``);
 - **no silent refusal**: a call returning Discard, Error or Fatal has logged a message
   at Warning or above;
-- **restores restore**: setFMUstate of a state taken earlier (or of the current one,
+- **restores restore**: setFMUState of a state taken earlier (or of the current one,
   serialized and deserialized) gives back the outputs it was taken with; reset plus the
   same initialisation gives the first initialisation's outputs.
 
@@ -60,12 +66,39 @@ import sys
 import tempfile
 from pathlib import Path
 
+from fuzz_host import DISCARD, ERROR, FATAL, OK, WARNING, open_instance
+
 ROOT = Path(__file__).resolve().parent.parent
-#: the FMUs fuzzed: fmus/, or another build of them (SPEHSA_FUZZ_FMUS, e.g. fmus/native/fmi2,
-#: which may hold only some of the four)
-FMUS = Path(os.environ.get("SPEHSA_FUZZ_FMUS", ROOT / "fmus")).resolve()
-FMU_NAMES = tuple(n for n in ("SpEhsa", "BatteryCircuit", "RoadProfile", "Motorcycle4Dof")
-                  if "SPEHSA_FUZZ_FMUS" not in os.environ or (FMUS / f"{n}.fmu").exists())
+MODELS = ("SpEhsa", "BatteryCircuit", "RoadProfile", "Motorcycle4Dof")
+#: the builds fuzzed, each a directory of FMUs: the Python FMUs (FMI 2.0) in fmus/ and the
+#: native FMI 3.0 build, or the directories SPEHSA_FUZZ_FMUS lists (separated by
+#: os.pathsep, relative to the working directory), e.g. fmus/native/fmi2; a native build
+#: holds only some of the four models
+DEFAULT_DIRS = ("fmus", "fmus/native/fmi3")
+FMU_DIRS = tuple(Path(d).resolve() if "SPEHSA_FUZZ_FMUS" in os.environ else ROOT / d
+                 for d in os.environ.get("SPEHSA_FUZZ_FMUS", os.pathsep.join(DEFAULT_DIRS)).split(os.pathsep)
+                 if d)
+
+
+def fmu_dir_label(d):
+    """A directory of FMUs as a case names it: relative to the repository when inside it."""
+    d = Path(d).resolve()
+    try:
+        return d.relative_to(ROOT).as_posix()
+    except ValueError:
+        return str(d)
+
+
+def fmu_path(case):
+    """The .fmu a case runs: its ``fmus`` directory (relative to the repository, or
+    absolute; fmus/ when absent) and its ``fmu`` model name."""
+    return (ROOT / case.get("fmus", "fmus") / f"{case['fmu']}.fmu").resolve()
+
+
+#: (directory label, model) of every FMU fuzzed: in fmus/ all four must be there, in
+#: another build those it has
+TARGETS = tuple((fmu_dir_label(d), n) for d in FMU_DIRS for n in MODELS
+                if fmu_dir_label(d) == "fmus" or (d / f"{n}.fmu").exists())
 
 #: relative round-off margin of the energy checks: each substep adds a round-off of about
 #: eps = 2.2e-16 of the energy held in the stores and of the books themselves, so 1e-9 of
@@ -79,168 +112,49 @@ ENERGY_ATOL = 1e-12
 #: the accepted steps) must be refused: the shifts drawn are 1e-3 s and more, or NaN
 COMM_TOL = 1e-6
 
-OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 
 
 # ====================================================================== child side
-_LOG = {}        # instance name -> [(status, message)]
-_CALLBACKS = []  # the one callback structure of this process, alive to its end
+_BLOBS = {}  # path of an .fmu -> the blob of a default instance of it
 
 
-def _callbacks():
-    """FMPy's logger proxy keeps one logger per process: messages are filed by instance name."""
-    if not _CALLBACKS:
-        import ctypes
-        from fmpy.fmi1 import calloc, free
-        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-        from fmpy.logging import addLoggerProxy
-
-        def logger(env, inst, status, category, message):
-            name = inst.decode(errors="replace") if isinstance(inst, bytes) else str(inst)
-            _LOG.setdefault(name, []).append((status, message.decode(errors="replace") if message else ""))
-
-        cb = fmi2CallbackFunctions()
-        fn = fmi2CallbackLoggerTYPE(logger)
-        cb.logger = fn
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(ctypes.byref(cb))
-        _CALLBACKS.append((cb, fn))
-    return _CALLBACKS[0][0]
+def _default_blob(path):
+    """The state blob of an initialised instance of the .fmu at ``path`` (default
+    parameters), b"" when there is none."""
+    path = Path(path)
+    if path not in _BLOBS:
+        _BLOBS[path] = b""
+        if path.exists():
+            inst = open_instance(path, "foreign")
+            inst.initialise_default()
+            _BLOBS[path] = inst.blob() or b""
+            inst.terminate()
+            inst.free()
+    return _BLOBS[path]
 
 
-class _Instance:
-    """One FMU instance driven through FMPy's raw FMI 2.0 functions (status codes, no
-    exceptions), with its log."""
-
-    _cache = {}
-
-    def __init__(self, name, instance_name="fuzz"):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
-
-        if name not in _Instance._cache:
-            d = extract(str(FMUS / f"{name}.fmu"), unzipdir=tempfile.mkdtemp(prefix=f"fuzz_{name}_"))
-            _Instance._cache[name] = (d, read_model_description(d))
-        self.dir, self.md = _Instance._cache[name]
-        self.name = name
-        self.instance_name = instance_name
-        self.vars = {v.name: v for v in self.md.modelVariables}
-        self.log = []
-        self.fatal = None  # the FMI function that returned fmi2Fatal, if one did
-        self.getter_failed = None  # the first output getter that failed
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
-                             modelIdentifier=self.md.coSimulation.modelIdentifier,
-                             instanceName=instance_name)
-        self.fmu.fmiCallLogger = None
-        self.fn = self.fmu._functions
-        self.readable = [v for v in self.md.modelVariables
-                         if v.causality in ("output", "calculatedParameter")]
-
-    def instantiate(self):
-        self.log = _LOG[self.instance_name] = []
-        self.fmu.instantiate(loggingOn=True, callbacks=_callbacks())
-
-    # ------------------------------------------------------------------ raw calls
-    def call(self, fname, *args):
-        """Status of one FMI call; after a Fatal one the instance takes only freeInstance."""
-        if self.fatal:
-            return FATAL
-        s = int(self.fn[fname](*args))
-        if s >= FATAL:
-            self.fatal = fname
-        return s
-
-    def set(self, name, value):
-        from fmpy.fmi2 import fmi2Integer, fmi2Real, fmi2ValueReference
-        v = self.vars[name]
-        vr = (fmi2ValueReference * 1)(v.valueReference)
-        if v.type == "Integer":
-            iv = int(value) if isinstance(value, (int, float)) and math.isfinite(value) else 0
-            iv = max(-2**31, min(2**31 - 1, iv))
-            return self.call("fmi2SetInteger", self.fmu.component, vr, 1, (fmi2Integer * 1)(iv))
-        return self.call("fmi2SetReal", self.fmu.component, vr, 1, (fmi2Real * 1)(float(value)))
-
-    def read_all(self):
-        """(status, {name: value}) of every output and calculated parameter; the worst status."""
-        from fmpy.fmi2 import fmi2Integer, fmi2Real, fmi2ValueReference
-        worst, out = OK, {}
-        for v in self.readable:
-            vr = (fmi2ValueReference * 1)(v.valueReference)
-            if v.type == "Integer":
-                buf = (fmi2Integer * 1)()
-                s = self.call("fmi2GetInteger", self.fmu.component, vr, 1, buf)
-            else:
-                buf = (fmi2Real * 1)()
-                s = self.call("fmi2GetReal", self.fmu.component, vr, 1, buf)
-            worst = max(worst, s)
-            out[v.name] = buf[0]
-            if s > WARNING:
-                self.getter_failed = f"{'fmi2GetInteger' if v.type == 'Integer' else 'fmi2GetReal'}({v.name})"
-                return worst, None  # after a failed getter the FMU may be unusable
-        return worst, out
-
-    def get_state(self):
-        from fmpy.fmi2 import fmi2FMUstate
-        import ctypes
-        st = fmi2FMUstate()
-        s = self.call("fmi2GetFMUstate", self.fmu.component, ctypes.byref(st))
-        return s, st
-
-    def serialize(self, st):
-        import ctypes
-        size = ctypes.c_size_t()
-        s = self.call("fmi2SerializedFMUstateSize", self.fmu.component, st, ctypes.byref(size))
-        if s > WARNING:
-            return s, None
-        buf = ctypes.create_string_buffer(size.value)
-        s = self.call("fmi2SerializeFMUstate", self.fmu.component, st, buf, size)
-        return s, (buf.raw if s <= WARNING else None)
-
-    def deserialize(self, blob):
-        from fmpy.fmi2 import fmi2FMUstate
-        import ctypes
-        st = fmi2FMUstate()
-        buf = ctypes.create_string_buffer(blob, size=len(blob))
-        s = self.call("fmi2DeSerializeFMUstate", self.fmu.component, buf, len(blob), ctypes.byref(st))
-        return s, st
-
-    def blob(self):
-        """The serialized current state (None when the FMU will not give it)."""
-        s, st = self.get_state()
-        if s > WARNING:
-            return None
-        s2, b = self.serialize(st)
-        self.free_state(st)
-        return b
-
-    def free_state(self, st):
-        import ctypes
-        return self.call("fmi2FreeFMUstate", self.fmu.component, ctypes.byref(st))
+def _foreign_blob(path):
+    """A state blob of another model (default parameters, initialised): of the same
+    build when it has one, else of the Python FMUs."""
+    path = Path(path)
+    other = {"SpEhsa": "BatteryCircuit"}.get(path.stem, "SpEhsa")
+    here = path.parent / f"{other}.fmu"
+    return _default_blob(here if here.exists() else ROOT / "fmus" / f"{other}.fmu")
 
 
-_FOREIGN = {}
+#: the build of the same models in the other FMI version (another GUID): FMI 2.0 -> the
+#: native FMI 3.0 build, FMI 3.0 -> the native FMI 2.0 build
+_OTHER_VERSION = {2: "fmus/native/fmi3", 3: "fmus/native/fmi2"}
 
 
-def _foreign_blob(name):
-    """A state blob of another FMU kind (default parameters, initialised)."""
-    other = {"SpEhsa": "BatteryCircuit"}.get(name, "SpEhsa")
-    if other not in _FOREIGN:
-        inst = _Instance(other, "foreign")
-        inst.instantiate()
-        inst.call("fmi2SetupExperiment", inst.fmu.component, 0, 0.0, 0.0, 0, 0.0)
-        inst.call("fmi2EnterInitializationMode", inst.fmu.component)
-        inst.call("fmi2ExitInitializationMode", inst.fmu.component)
-        _FOREIGN[other] = inst.blob() or b""
-        inst.call("fmi2Terminate", inst.fmu.component)
-        inst.fmu.fmi2FreeInstance(inst.fmu.component)
-    return _FOREIGN[other]
+def _other_version_blob(path, version):
+    """A state blob of the same model built for the other FMI version (b"" if none is built)."""
+    return _default_blob(ROOT / _OTHER_VERSION[version] / Path(path).name)
 
 
-def _bad_blob(kind, good, name):
-    """A state blob that no FMU should take as valid, made from a good one."""
+def _bad_blob(kind, good, inst):
+    """A state blob that no FMU should take as valid, made from a good one of ``inst``."""
     if kind == "truncated":
         return good[: len(good) // 2]
     if kind == "empty":
@@ -248,7 +162,9 @@ def _bad_blob(kind, good, name):
     if kind == "garbage":
         return bytes((7 * k + 13) % 256 for k in range(max(16, len(good))))
     if kind == "foreign":
-        return _foreign_blob(name)
+        return _foreign_blob(inst.path)
+    if kind == "other-version":
+        return _other_version_blob(inst.path, inst.version) or good[: len(good) // 2]
     if kind.startswith("json:"):
         # valid JSON, every number of the physics replaced by the given value
         value = float(kind.split(":", 1)[1])
@@ -357,6 +273,32 @@ def check_energy(name, params, start, out):
     return reasons
 
 
+def step_output_faults(status, out, t_before, t_after):
+    """What is wrong with the outputs of one doStep (FMI 3.0's four; FMI 2.0's doStep has
+    none, ``out`` is empty): a list of reasons. After Error the outputs are undefined
+    (FMI 3.0 fmi3Error); otherwise this FMU, instantiated without event mode and without
+    early return, has no event to handle and never returns early, and the time it reports
+    is the end of the step when it took the step (OK, Warning), within ``COMM_TOL``, and
+    between the start and the end of the step when it refused it (Discard). It has no
+    stop condition of its own, so it does not ask to end the simulation with OK."""
+    if not out or status >= ERROR:
+        return []
+    reasons = []
+    if out["earlyReturn"]:
+        reasons.append("earlyReturn = true (the host did not allow an early return)")
+    if out["eventHandlingNeeded"]:
+        reasons.append("eventHandlingNeeded = true (the instance runs without event mode)")
+    last = out["lastSuccessfulTime"]
+    if status <= WARNING:
+        if out["terminateSimulation"]:
+            reasons.append("terminateSimulation = true")
+        if not abs(last - t_after) <= COMM_TOL:
+            reasons.append(f"lastSuccessfulTime = {last!r} s is not the end of the step {t_after!r} s")
+    elif not min(t_before, t_after) - COMM_TOL <= last <= max(t_before, t_after) + COMM_TOL:
+        reasons.append(f"lastSuccessfulTime = {last!r} s is outside the step [{t_before!r}, {t_after!r}] s")
+    return reasons
+
+
 def expand(ops):
     """The operations with each ``sine`` op written out as its set and step ops.
 
@@ -389,7 +331,7 @@ def run_case(case):
     name = case["fmu"]
     params = dict(case.get("params", {}))
     start = dict(case.get("start", {}))
-    inst = _Instance(name)
+    inst = open_instance(fmu_path(case))
     trace, violations = [], []
 
     def where(k, op):
@@ -426,21 +368,21 @@ def run_case(case):
         return out
 
     inst.instantiate()
-    comp = inst.fmu.component
     alive = True          # False after Fatal: only freeInstance is allowed
     stepping = False      # True while doStep may be called (initialised, no Error)
+    failed = False        # True after a call returned Error in step mode: FMI allows the
+    #                       host to restore an FMU state taken before (or reset, or free)
     t = float(case.get("t0", 0.0))
-    saved = None          # (fmi2FMUstate, outputs) of the last get_state
+    saved = None          # (FMU state, outputs, time) of the last get_state
     init_out = None
 
     def initialise(k, op):
-        nonlocal alive, stepping, init_out
+        nonlocal alive, stepping, failed, init_out
         n_log = len(inst.log)
-        s = inst.call("fmi2SetupExperiment", comp, 0, 0.0, t, 0, 0.0)
-        s = max(s, inst.call("fmi2EnterInitializationMode", comp))
+        s = inst.enter_initialization(t)
         for n, value in {**params, **start}.items():
             s = max(s, inst.set(n, value))
-        s = max(s, inst.call("fmi2ExitInitializationMode", comp))
+        s = max(s, inst.exit_initialization())
         trace.append((k, "init", STATUS[s]))
         check_refusal_logged(k, op, s, n_log)
         if s >= FATAL:
@@ -456,14 +398,16 @@ def run_case(case):
         if not alive or inst.fatal:
             break
         if kind == "reset":
-            s = inst.call("fmi2Reset", comp)
+            s = inst.reset()
             trace.append((k, "reset", STATUS[s]))
             if s >= FATAL:
                 alive = False
                 continue
             if s <= WARNING:
-                stepping = False
+                stepping = failed = False
                 t = float(case.get("t0", 0.0))
+                if saved is not None:  # an FMU state outlives a reset: the host frees it
+                    inst.free_state(saved[0])
                 saved = None
                 before = init_out
                 if initialise(k, op) <= WARNING and before is not None and init_out is not None:
@@ -471,10 +415,11 @@ def run_case(case):
                         violations.append(f"{where(k, op)}: after reset and the same initialisation the outputs"
                                           f" differ from the first: {'; '.join(_changed(before, init_out))}")
             continue
-        if not stepping:
-            continue  # not initialised or in Error: a host would only reset or free
+        if not stepping and not (kind == "set_state" and failed):
+            continue  # not initialised, terminated or in Error: a host would only reset or free
+            #           (or, after Error, restore a state taken before)
         if kind == "terminate":
-            s = inst.call("fmi2Terminate", comp)
+            s = inst.terminate()
             trace.append((k, "terminate", STATUS[s]))
             stepping = False
             alive = s < FATAL
@@ -485,17 +430,17 @@ def run_case(case):
             n_log = len(inst.log)
             if kind == "step":
                 t_comm = t + float(op.get("shift", 0.0))
-                s = inst.call("fmi2DoStep", comp, t_comm, float(op["h"]), 1)
+                s, step_out = inst.do_step(t_comm, float(op["h"]))
                 what = f"doStep(t = {t_comm!r}, h = {op['h']!r})"
             elif kind == "set_param":
                 s = inst.set(op["name"], op["value"])
                 what = f"setting parameter {op['name']} = {op['value']!r} after initialisation"
             else:
-                bad = _bad_blob(op["kind"], blob0 or b"{}", name)
+                bad = _bad_blob(op["kind"], blob0 or b"{}", inst)
                 s, st = inst.deserialize(bad)
                 what = f"deSerializeFMUstate({op['kind']} blob)"
                 if s <= WARNING:
-                    s = inst.call("fmi2SetFMUstate", comp, st)
+                    s = inst.set_state(st)
                     what = f"setFMUstate({op['kind']} blob)"
                     if s < FATAL:
                         inst.free_state(st)
@@ -508,6 +453,9 @@ def run_case(case):
             if kind == "step" and s <= WARNING and not abs(t_comm - t) <= COMM_TOL:
                 violations.append(f"{where(k, op)}: {what} was accepted ({STATUS[s]}) at a communication"
                                   f" point {t_comm - t!r} s away from the FMU's time {t!r} s")
+            if kind == "step":
+                violations.extend(f"{where(k, op)}: {what} returned {STATUS[s]} but {reason}"
+                                  for reason in step_output_faults(s, step_out, t, t_comm + float(op["h"])))
             if s >= FATAL:
                 alive = False
                 continue
@@ -526,7 +474,7 @@ def run_case(case):
             # refused: nothing may have changed
             check_unchanged(k, op, f"{what} was refused ({STATUS[s]}) but", out0, blob0)
             if s == ERROR:
-                stepping = False
+                stepping, failed = False, True
             continue
         if kind == "set":
             n_log = len(inst.log)
@@ -538,7 +486,7 @@ def run_case(case):
             if s >= FATAL:
                 alive = False
             elif s == ERROR:
-                stepping = False
+                stepping, failed = False, True
             continue
         if kind == "get_state":
             s, st = inst.get_state()
@@ -570,7 +518,7 @@ def run_case(case):
                 if s > WARNING:
                     violations.append(f"{where(k, op)}: the FMU refused its own serialized state ({STATUS[s]})")
                     continue
-            s = inst.call("fmi2SetFMUstate", comp, st)
+            s = inst.set_state(st)
             trace.append((k, kind, STATUS[s]))
             if kind == "roundtrip":
                 inst.free_state(st)
@@ -579,9 +527,10 @@ def run_case(case):
                 continue
             if s <= WARNING:
                 t = t_then
-                out = check_outputs(k, op, "setFMUstate")
+                stepping, failed = True, False  # the state restored was taken in step mode
+                out = check_outputs(k, op, "setFMUState")
                 if out is not None and out_then is not None and not _same(out_then, out):
-                    violations.append(f"{where(k, op)}: after setFMUstate the outputs differ from when the state"
+                    violations.append(f"{where(k, op)}: after setFMUState the outputs differ from when the state"
                                       f" was taken: {'; '.join(_changed(out_then, out))}")
             continue
         raise ValueError(f"unknown op {kind!r}")
@@ -590,11 +539,14 @@ def run_case(case):
         inst.free_state(saved[0])
     # what every FMPy host does at the end, whatever happened before
     if alive and stepping and not inst.fatal:
-        inst.call("fmi2Terminate", comp)
-    inst.fmu.fmi2FreeInstance(comp)
+        inst.terminate()
+    inst.free()
     trace.append(("end", "freeInstance", "returned"))
     if inst.getter_failed and not any("getter" in v for v in violations):
         violations.append(f"{inst.getter_failed} failed (getters never fail: every output is a value)")
+    if inst.fatal and not inst.may_return_fatal and "DoStep" not in inst.fatal:
+        violations.append(f"{inst.fatal} returned Fatal: this FMU refuses with Error (or Discard) and stays"
+                          " usable; Fatal is pythonfmu's way only")
     log = [f"{STATUS[s] if 0 <= s < 6 else s}: {m[:300]}" for s, m in inst.log][-8:]
     gc.collect()  # objects released twice show up here rather than some cases later
     return {"violations": violations, "trace": trace,
@@ -616,7 +568,8 @@ def run_repeated(case):
             result["fatal"] = result["fatal"] or r["fatal"]
             result["log"] = r["log"]
         if r["fatal"]:
-            canary = run_case({"fmu": case["fmu"], "ops": [{"op": "step", "h": 1e-3}]})
+            canary = run_case({"fmu": case["fmu"], "fmus": case.get("fmus", "fmus"),
+                               "ops": [{"op": "step", "h": 1e-3}]})
             bad = [f"{op} {s}" for _, op, s in canary["trace"] if s not in ("OK", "Warning", "returned")]
             if bad or canary["violations"]:
                 result["violations"].append(

@@ -35,7 +35,8 @@ from fmpy import read_model_description
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from fuzz_runner import FMU_NAMES, FMUS, Pool
+from fuzz_host import INT32_RANGE, INT64_RANGE, is_integer
+from fuzz_runner import TARGETS, Pool, fmu_path
 
 PROFILE = os.environ.get("SPEHSA_FUZZ_PROFILE", "ci")
 if PROFILE == "fuzz":
@@ -72,11 +73,12 @@ WAVES = {
                        {"dz_road_front": "z_road_front", "dz_road_rear": "z_road_rear"}),
 }
 
-_MD = {name: read_model_description(str(FMUS / f"{name}.fmu")) for name in FMU_NAMES}
+#: (build, model) -> its model description; a build is a directory of FMUs (fuzz_runner.TARGETS)
+_MD = {target: read_model_description(str(fmu_path({"fmus": target[0], "fmu": target[1]}))) for target in TARGETS}
 
 
-def _parameters(name):
-    return [v for v in _MD[name].modelVariables if v.causality == "parameter"]
+def _parameters(target):
+    return [v for v in _MD[target].modelVariables if v.causality == "parameter"]
 
 
 def _float(lo=-1e6, hi=1e6):
@@ -87,9 +89,11 @@ def _param_value(var):
     """A value for one parameter: in range, on or just past a bound, scaled, or an edge float."""
     lo = float(var.min) if var.min is not None else -1e6
     hi = float(var.max) if var.max is not None else 1e6
-    if var.type == "Integer":
+    if is_integer(var):
+        # an FMI 3.0 Enumeration is written as an Int64: values past the Int32 range too
+        edges = INT64_RANGE + (INT32_RANGE[0] - 1, INT32_RANGE[1] + 1) if var.type == "Enumeration" else ()
         return st.one_of(st.integers(int(lo), int(hi)), st.integers(int(lo) - 3, int(hi) + 3),
-                         st.sampled_from([-2**31, 2**31 - 1]))
+                         st.sampled_from(INT32_RANGE + edges))
     start = float(var.start)
     near = [lo, hi, math.nextafter(lo, -INF), math.nextafter(hi, INF), hi * (1 + 1e-9), lo - 1.0]
     scaled = [start * f for f in (1e-9, 1e-3, 0.1, 10.0, 1e3, 1e9)] if start else [1e-9, 1e-3]
@@ -97,11 +101,11 @@ def _param_value(var):
                      st.sampled_from(EDGE_FLOATS))
 
 
-def _switch_values(name):
-    """In-range values for every switch (small Integer range): each case picks a mode."""
+def _switch_values(target):
+    """In-range values for every switch (small integer range): each case picks a mode."""
     out = {}
-    for v in _parameters(name):
-        if v.type == "Integer" and v.max is not None and int(v.max) - int(v.min) <= 8:
+    for v in _parameters(target):
+        if is_integer(v) and v.max is not None and int(v.max) - int(v.min) <= 8:
             out[v.name] = st.integers(int(v.min), int(v.max))
     return st.fixed_dictionaries(out)
 
@@ -137,14 +141,15 @@ def _sine(name):
                      st.integers(1, 80), st.sampled_from(GOOD_STEPS), _float(0.2, 40.0), wave, st.booleans())
 
 
-def _ops(name):
+def _ops(target):
+    name = target[1]
     inputs = list(INPUTS[name])
-    params = [v for v in _parameters(name)]
+    params = [v for v in _parameters(target)]
     choices = [_step(), _step(), _step(), _sine(name),
                st.just({"op": "get_state"}), st.just({"op": "set_state"}), st.just({"op": "roundtrip"}),
                st.builds(lambda k: {"op": "bad_blob", "kind": k},
-                         st.sampled_from(["truncated", "empty", "garbage", "foreign", "json:nan", "json:-1",
-                                          "json:1e300", "json:0"])),
+                         st.sampled_from(["truncated", "empty", "garbage", "foreign", "other-version",
+                                          "json:nan", "json:-1", "json:1e300", "json:0"])),
                st.sampled_from(params).flatmap(
                    lambda v: _param_value(v).map(lambda x: {"op": "set_param", "name": v.name, "value": x})),
                st.just({"op": "reset"}), st.just({"op": "terminate"})]
@@ -156,18 +161,26 @@ def _ops(name):
     return st.lists(st.one_of(*choices), min_size=1, max_size=20)
 
 
+#: start times of the experiment: mostly 0, sometimes another finite time, rarely NaN
+#: (refused by setupExperiment / enterInitializationMode)
+START_TIMES = (0.25, -1.5, 100.0, NAN)
+
+
 @st.composite
-def cases(draw, name):
-    """One fuzz case of FMU ``name``: parameters, start values and a call sequence."""
-    params = draw(_switch_values(name))
-    moved = draw(st.lists(st.sampled_from(_parameters(name)), max_size=3, unique_by=lambda v: v.name))
+def cases(draw, target):
+    """One fuzz case of the FMU ``target`` (build, model): parameters, start values, the
+    start time and a call sequence."""
+    build, name = target
+    params = draw(_switch_values(target))
+    moved = draw(st.lists(st.sampled_from(_parameters(target)), max_size=3, unique_by=lambda v: v.name))
     for v in moved:
         params[v.name] = draw(_param_value(v))
     start = {}
     for inp in INPUTS[name]:
         if draw(st.integers(0, 5)) == 0:
             start[inp] = draw(_input_value(name, inp))
-    return {"fmu": name, "params": params, "start": start, "ops": draw(_ops(name))}
+    t0 = draw(st.one_of(st.just(0.0), st.just(0.0), st.just(0.0), st.sampled_from(START_TIMES)))
+    return {"fmu": name, "fmus": build, "t0": t0, "params": params, "start": start, "ops": draw(_ops(target))}
 
 
 @pytest.fixture(scope="module")
@@ -177,13 +190,17 @@ def pool():
     p.close()
 
 
-@pytest.mark.parametrize("name", FMU_NAMES)
-def test_fuzz(pool, name):
-    """Every drawn case of this FMU keeps the host alive and every property of
-    fuzz_runner holds (see the module docstring)."""
+def _target_id(target):
+    return f"{target[0]}/{target[1]}"
+
+
+@pytest.mark.parametrize("target", TARGETS, ids=_target_id)
+def test_fuzz(pool, target):
+    """Every drawn case of this FMU (of either FMI version) keeps the host alive and every
+    property of fuzz_runner holds (see the module docstring)."""
 
     @SETTINGS
-    @given(cases(name))
+    @given(cases(target))
     def check(case):
         pool.check(case)
 
@@ -264,17 +281,22 @@ EXPECTED_LOG = {
 }
 
 
-@pytest.mark.parametrize("name", REPRODUCERS)
-def test_reproducer(pool, name):
-    """Each reproducer keeps the host alive and every property of fuzz_runner holds; those
-    of EXPECTED_LOG are refused at exitInitializationMode with exactly that message."""
-    case = REPRODUCERS[name]
-    if case["fmu"] not in FMU_NAMES:  # only with SPEHSA_FUZZ_FMUS naming a partial build
-        pytest.skip(f"{case['fmu']}.fmu is not in {FMUS}")
-    result = pool.check({"params": {}, **case})
+#: (build, reproducer) for every build that has the reproducer's FMU
+REPRODUCER_RUNS = [(build, name) for build in dict.fromkeys(b for b, _ in TARGETS) for name in REPRODUCERS
+                   if (build, REPRODUCERS[name]["fmu"]) in TARGETS]
+
+
+@pytest.mark.parametrize("build, name", REPRODUCER_RUNS, ids=[f"{b}/{n}" for b, n in REPRODUCER_RUNS])
+def test_reproducer(pool, build, name):
+    """Each reproducer keeps the host alive and every property of fuzz_runner holds, in
+    every build fuzzed (either FMI version); those of EXPECTED_LOG are refused at
+    exitInitializationMode (Error, or Fatal from pythonfmu's binary, which has no other
+    way) with exactly that message."""
+    result = pool.check({"params": {}, **REPRODUCERS[name], "fmus": build})
     pool.flush()
     if name in EXPECTED_LOG:
-        assert [-1, "init", "Fatal"] in result["trace"], result["trace"]     # exitInitializationMode
+        init = [s for k, op, s in result["trace"] if k == -1 and op == "init"]
+        assert init in (["Error"], ["Fatal"]), result["trace"]                                  # refused
         assert not any(s in ("OK", "Warning") for _, _, s in result["trace"]), result["trace"]  # no step taken
         for needle in EXPECTED_LOG[name]:
             assert any(line.startswith("Error: " + needle) for line in result["log"]), (needle, result["log"])
