@@ -22,9 +22,12 @@ test: $(STAMP)
 	$(VPY) -m pytest -q
 
 # the property-based fuzz suite with many examples and random seeds (make test runs a
-# bounded, derandomized part of it); SPEHSA_FUZZ_EXAMPLES sets the examples per FMU
+# bounded, derandomized part of it); SPEHSA_FUZZ_EXAMPLES sets the examples per FMU,
+# SPEHSA_FUZZ_FMUS the builds (directories, ':'-separated): by default the Python FMUs
+# (FMI 2.0) and both native builds (FMI 2.0 and FMI 3.0)
+SPEHSA_FUZZ_FMUS ?= fmus:fmus/native/fmi2:fmus/native/fmi3
 fuzz: $(STAMP)
-	SPEHSA_FUZZ_PROFILE=fuzz $(VPY) -m pytest -q tests/test_fuzz.py
+	SPEHSA_FUZZ_PROFILE=fuzz SPEHSA_FUZZ_FMUS=$(SPEHSA_FUZZ_FMUS) $(VPY) -m pytest -q tests/test_fuzz.py
 
 bench: $(STAMP)
 	$(VPY) benchmarks/bench_step.py

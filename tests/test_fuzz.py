@@ -1,13 +1,22 @@
-"""Property-based fuzzing of the four FMUs, each case in a child process.
+"""Property-based fuzzing of the four FMUs and the native builds, each case in a child process.
+
+The builds fuzzed (``fuzz_runner.TARGETS``) are the Python FMUs in fmus/ (FMI 2.0) and the
+native FMI 3.0 build in fmus/native/fmi3 (SpEhsa, BatteryCircuit), or the directories
+``SPEHSA_FUZZ_FMUS`` lists (``make fuzz``: those and fmus/native/fmi2). Each FMU is driven
+through its own FMI version's calls (``fuzz_host``: fmi3InstantiateCoSimulation,
+fmi3EnterInitializationMode with the start time, fmi3DoStep and its outputs,
+Float64 / Int32 / Int64 for the Enumerations, fmi3Get/SetFMUState and serialization,
+fmi3FreeInstance) and checked against the same properties.
 
 What is drawn (hypothesis): parameter sets (a few parameters moved inside and outside the
 min/max of each model description, and to the edge floats 0, 5e-324, 1e-300, -1, 1e300,
 NaN, +-inf), start values, input sequences (jumps, sine waves with their rates, edge
-values), step sizes (0, negative, subnormal, NaN, inf, 1 ms ... 1e6 s) and communication
-points that go backwards or jump, and call orders (inputs set between steps, FMU state
-taken and restored, serialized and deserialized, a truncated / garbage / foreign /
-poisoned state blob offered, a fixed parameter written after initialisation, reset and
-re-initialisation, terminate), always ended by freeInstance as FMPy does.
+values), start times (0, others, NaN), step sizes (0, negative, subnormal, NaN, inf,
+1 ms ... 1e6 s) and communication points that go backwards or jump, and call orders
+(inputs set between steps, FMU state taken and restored, also after a refusal with Error,
+serialized and deserialized, a truncated / garbage / foreign / poisoned state blob or one
+of the other FMI version's build offered, a fixed parameter written after initialisation,
+reset and re-initialisation, terminate), always ended by freeInstance as FMPy does.
 
 What must hold (``tests/fuzz_runner.py`` checks it in the child, the test asserts it):
 the host process survives every case, freeInstance included, and answers within the
@@ -16,15 +25,17 @@ timeout; an OK status never comes with a non-finite output or a failing getter; 
 energy stored at the start (E_elec + E_stored <= E_mech, margin 1e-9 of the books +
 1e-12 J); BatteryCircuit's books close (E_in = E_batt + E_dump + E_aux + E_stored +
 E_loss, same margin); a refused call (Discard, Error) leaves every output and the
-serialized state bit for bit unchanged, and no refusal is silent; a restored state gives
-back the outputs it was taken with, and reset plus the same initialisation gives the
-first initialisation's outputs.
+serialized state bit for bit unchanged, and no refusal is silent; only pythonfmu's binary
+returns Fatal (and never from doStep); FMI 3.0's doStep reports no early return, no event
+and the FMU's time as lastSuccessfulTime; a restored state gives back the outputs it was
+taken with, and reset plus the same initialisation gives the first initialisation's outputs.
 
-`make test` runs a bounded, derandomized number of examples (repeatable in CI);
-`make fuzz` (``SPEHSA_FUZZ_PROFILE=fuzz``, ``SPEHSA_FUZZ_EXAMPLES``, default 1000 per
-FMU) runs many more with random seeds and keeps failures in ``.hypothesis/``. A failure
-prints the case as JSON; ``python tests/fuzz_runner.py --replay 'CASE'`` reruns it.
-The explicit cases at the end are reproducers of defects found this way.
+`make test` runs a bounded, derandomized number of examples per FMU of each build (25,
+repeatable in CI); `make fuzz` (``SPEHSA_FUZZ_PROFILE=fuzz``, ``SPEHSA_FUZZ_EXAMPLES``,
+default 1000 per FMU) runs many more with random seeds and keeps failures in
+``.hypothesis/``. A failure prints the case as JSON (with its build); ``python
+tests/fuzz_runner.py --replay 'CASE'`` reruns it. The explicit cases at the end are
+reproducers of defects found this way, run against every build that has their FMU.
 """
 
 import math
