@@ -127,15 +127,41 @@ class Instance:
             self.fatal = fname
         return s
 
-    def _access(self, var, getting):
-        """(FMI function, ctypes type, (lo, hi) of an int) to get or set ``var``."""
+    #: type of a variable -> another type of this FMI version (a subclass names them)
+    WRONG_TYPE = {}
+
+    def _accessor(self, type_name, getting):
+        """(FMI function, ctypes type, (lo, hi) of an int) to get or set a variable of
+        the model description's type ``type_name``."""
         raise NotImplementedError
+
+    def _access(self, var, getting):
+        return self._accessor(var.type, getting)
+
+    def _wrong_access(self, var, getting):
+        """The accessor of another type than ``var``'s: what a host with a wrong type
+        table calls."""
+        return self._accessor(self.WRONG_TYPE[var.type], getting)
 
     def set(self, name, value):
         """Status of writing one variable; an int variable gets the value rounded toward
         zero and clipped to its type's range (NaN as 0): what a typed host can send."""
+        return self._write(self._access(self.vars[name], getting=False), self.vars[name], value)
+
+    def wrong_type(self, name, value, getting):
+        """Status of reading (``getting``) or writing one variable through the accessor
+        of another type; the FMI function called."""
         v = self.vars[name]
-        fname, ctype, rng = self._access(v, getting=False)
+        access = self._wrong_access(v, getting)
+        if getting:
+            buf = (access[1] * 1)()
+            vr = (ctypes.c_uint * 1)(v.valueReference)
+            return self.call(access[0], self.fmu.component, vr, 1, buf, *self._n_values(1)), access[0]
+        return self._write(access, v, value), access[0]
+
+    def _write(self, access, v, value):
+        """Status of writing ``value`` to ``v`` through ``access`` (as ``_accessor`` gives it)."""
+        fname, ctype, rng = access
         if rng is not None:
             iv = int(value) if isinstance(value, (int, float)) and math.isfinite(value) else 0
             value = max(rng[0], min(rng[1], iv))
@@ -230,10 +256,13 @@ class Fmi2Instance(Instance):
         return FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                          modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.instance_name)
 
-    def _access(self, var, getting):
-        if var.type in REAL_TYPES:
+    def _accessor(self, type_name, getting):
+        if type_name in REAL_TYPES:
             return ("fmi2GetReal" if getting else "fmi2SetReal"), fmi2Real, None
         return ("fmi2GetInteger" if getting else "fmi2SetInteger"), fmi2Integer, INT32_RANGE
+
+    #: the type a host with a wrong type table takes each type for
+    WRONG_TYPE = {"Real": "Integer", "Integer": "Real", "Enumeration": "Real"}
 
     def instantiate(self):
         self.log = _LOG2[self.instance_name] = []
@@ -264,11 +293,14 @@ class Fmi3Instance(Instance):
         return FMU3Slave(guid=self.md.guid, unzipDirectory=self.dir,
                          modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.instance_name)
 
-    def _access(self, var, getting):
+    #: an Enumeration through Int32 (FMI 3.0 wants Int64), an Int32 through Int64
+    WRONG_TYPE = {"Float64": "Int32", "Int32": "Int64", "Enumeration": "Int32"}
+
+    def _accessor(self, type_name, getting):
         prefix = "fmi3Get" if getting else "fmi3Set"
-        if var.type in REAL_TYPES:
+        if type_name in REAL_TYPES:
             return prefix + "Float64", fmi3Float64, None
-        if var.type == "Enumeration":  # FMI 3.0 reads and writes Enumerations as Int64
+        if type_name in ("Enumeration", "Int64"):  # FMI 3.0 reads and writes Enumerations as Int64
             return prefix + "Int64", fmi3Int64, INT64_RANGE
         return prefix + "Int32", fmi3Int32, INT32_RANGE
 

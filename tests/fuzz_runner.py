@@ -41,6 +41,10 @@ failure too). The properties are the same for both versions; after every call it
   refused with Discard (``step_output_faults``);
 - **no silent refusal**: a call returning Discard, Error or Fatal has logged a message
   at Warning or above;
+- **the call sequence holds**: after terminate the outputs are as before and readable,
+  and a doStep is refused; a variable read or written through another type's function
+  (fmi2SetInteger on a Real, fmi3SetInt32 on an Enumeration, which is an Int64 in FMI
+  3.0, ...) is refused;
 - **restores restore**: setFMUState of a state taken earlier (or of the current one,
   serialized and deserialized) gives back the outputs it was taken with; reset plus the
   same initialisation gives the first initialisation's outputs.
@@ -327,12 +331,16 @@ def expand(ops):
 
 
 def run_case(case):
-    """Run one case in this process; return {"violations": [...], "trace": [...]}."""
+    """Run one case in this process; return {"violations": [...], "trace": [...]}.
+    ``case["known"]`` lists defects already known in the build, each with its own
+    reproducer, that are not reported (``"step-after-terminate"``: a doStep after
+    terminate is taken)."""
     name = case["fmu"]
     params = dict(case.get("params", {}))
     start = dict(case.get("start", {}))
     inst = open_instance(fmu_path(case))
     trace, violations = [], []
+    known = set(case.get("known", ()))  # defects of this build already known (not reported)
 
     def where(k, op):
         return f"op {k} {json.dumps(op, allow_nan=True)}"
@@ -372,12 +380,13 @@ def run_case(case):
     stepping = False      # True while doStep may be called (initialised, no Error)
     failed = False        # True after a call returned Error in step mode: FMI allows the
     #                       host to restore an FMU state taken before (or reset, or free)
+    terminated = False    # True after terminate returned OK: outputs are readable, no step
     t = float(case.get("t0", 0.0))
     saved = None          # (FMU state, outputs, time) of the last get_state
     init_out = None
 
     def initialise(k, op):
-        nonlocal alive, stepping, failed, init_out
+        nonlocal alive, stepping, init_out
         n_log = len(inst.log)
         s = inst.enter_initialization(t)
         for n, value in {**params, **start}.items():
@@ -404,7 +413,7 @@ def run_case(case):
                 alive = False
                 continue
             if s <= WARNING:
-                stepping = failed = False
+                stepping = failed = terminated = False
                 t = float(case.get("t0", 0.0))
                 if saved is not None:  # an FMU state outlives a reset: the host frees it
                     inst.free_state(saved[0])
@@ -415,16 +424,25 @@ def run_case(case):
                         violations.append(f"{where(k, op)}: after reset and the same initialisation the outputs"
                                           f" differ from the first: {'; '.join(_changed(before, init_out))}")
             continue
-        if not stepping and not (kind == "set_state" and failed):
+        if not stepping and not (kind == "set_state" and failed) and not (kind == "step" and terminated):
             continue  # not initialised, terminated or in Error: a host would only reset or free
-            #           (or, after Error, restore a state taken before)
+            #           (or, after Error, restore a state taken before); after terminate, a
+            #           doStep is tried, and must be refused
         if kind == "terminate":
+            _, out0 = inst.read_all()
             s = inst.terminate()
             trace.append((k, "terminate", STATUS[s]))
             stepping = False
             alive = s < FATAL
+            if s <= WARNING:
+                # FMI allows reading the outputs after terminate: they are the last step's
+                terminated = True
+                _, out1 = inst.read_all()
+                if out0 is not None and out1 is not None and not _same(out0, out1):
+                    violations.append(f"{where(k, op)}: terminate changed outputs: "
+                                      + "; ".join(_changed(out0, out1)))
             continue
-        if kind in ("step", "set_param", "bad_blob"):
+        if kind in ("step", "set_param", "bad_blob", "wrong_type"):
             _, out0 = inst.read_all()
             blob0 = inst.blob()
             n_log = len(inst.log)
@@ -435,6 +453,9 @@ def run_case(case):
             elif kind == "set_param":
                 s = inst.set(op["name"], op["value"])
                 what = f"setting parameter {op['name']} = {op['value']!r} after initialisation"
+            elif kind == "wrong_type":
+                s, fname = inst.wrong_type(op["name"], op.get("value", 0.0), op.get("get", False))
+                what = f"{fname} of {op['name']} (a {inst.vars[op['name']].type})"
             else:
                 bad = _bad_blob(op["kind"], blob0 or b"{}", inst)
                 s, st = inst.deserialize(bad)
@@ -453,6 +474,11 @@ def run_case(case):
             if kind == "step" and s <= WARNING and not abs(t_comm - t) <= COMM_TOL:
                 violations.append(f"{where(k, op)}: {what} was accepted ({STATUS[s]}) at a communication"
                                   f" point {t_comm - t!r} s away from the FMU's time {t!r} s")
+            if kind == "step" and terminated and s <= WARNING and "step-after-terminate" not in known:
+                violations.append(f"{where(k, op)}: {what} after terminate was accepted ({STATUS[s]})")
+            if kind == "wrong_type" and s <= WARNING:
+                violations.append(f"{where(k, op)}: {what} was accepted ({STATUS[s]}): a variable is accessed"
+                                  " through its own type only")
             if kind == "step":
                 violations.extend(f"{where(k, op)}: {what} returned {STATUS[s]} but {reason}"
                                   for reason in step_output_faults(s, step_out, t, t_comm + float(op["h"])))
@@ -474,7 +500,7 @@ def run_case(case):
             # refused: nothing may have changed
             check_unchanged(k, op, f"{what} was refused ({STATUS[s]}) but", out0, blob0)
             if s == ERROR:
-                stepping, failed = False, True
+                stepping, failed = False, not terminated
             continue
         if kind == "set":
             n_log = len(inst.log)
@@ -556,7 +582,7 @@ def run_case(case):
 def run_repeated(case):
     """``run_case`` ``case["repeat"]`` times in this process (1 by default), one instance
     after the other; the violations of all runs (they share one interpreter). After a run
-    that saw fmi2Fatal, a fresh instance with default parameters must still initialise and
+    that saw Fatal, a fresh instance (of the same build) with default parameters must still initialise and
     step with OK in this process (the canary of a damaged interpreter or heap)."""
     result = None
     for n in range(int(case.get("repeat", 1))):
@@ -573,7 +599,7 @@ def run_repeated(case):
             bad = [f"{op} {s}" for _, op, s in canary["trace"] if s not in ("OK", "Warning", "returned")]
             if bad or canary["violations"]:
                 result["violations"].append(
-                    f"after fmi2Fatal and freeInstance, a fresh default instance in the same process failed: "
+                    "after Fatal and freeInstance, a fresh default instance in the same process failed: "
                     + "; ".join(bad + canary["violations"]) + " | " + " | ".join(canary["log"]))
     return result
 
@@ -618,7 +644,7 @@ def _cpu_seconds(pid):
         return None
 
 
-#: a child that saw this many cases return fmi2Fatal is ended (and its exit judged)
+#: a child that saw this many cases return Fatal is ended (and its exit judged)
 MAX_SUSPECTS = 8
 
 

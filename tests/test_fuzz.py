@@ -16,7 +16,9 @@ values), start times (0, others, NaN), step sizes (0, negative, subnormal, NaN, 
 (inputs set between steps, FMU state taken and restored, also after a refusal with Error,
 serialized and deserialized, a truncated / garbage / foreign / poisoned state blob or one
 of the other FMI version's build offered, a fixed parameter written after initialisation,
-reset and re-initialisation, terminate), always ended by freeInstance as FMPy does.
+a variable read or written through another type's function (not on pythonfmu's binary,
+where that is Fatal by design: a reproducer covers it), reset and re-initialisation,
+terminate and a doStep after it), always ended by freeInstance as FMPy does.
 
 What must hold (``tests/fuzz_runner.py`` checks it in the child, the test asserts it):
 the host process survives every case, freeInstance included, and answers within the
@@ -26,7 +28,8 @@ energy stored at the start (E_elec + E_stored <= E_mech, margin 1e-9 of the book
 1e-12 J); BatteryCircuit's books close (E_in = E_batt + E_dump + E_aux + E_stored +
 E_loss, same margin); a refused call (Discard, Error) leaves every output and the
 serialized state bit for bit unchanged, and no refusal is silent; only pythonfmu's binary
-returns Fatal (and never from doStep); FMI 3.0's doStep reports no early return, no event
+returns Fatal (and never from doStep); a doStep after terminate and an access through
+the wrong type are refused, and terminate changes no output; FMI 3.0's doStep reports no early return, no event
 and the FMU's time as lastSuccessfulTime; a restored state gives back the outputs it was
 taken with, and reset plus the same initialisation gives the first initialisation's outputs.
 
@@ -152,6 +155,15 @@ def _sine(name):
                      st.integers(1, 80), st.sampled_from(GOOD_STEPS), _float(0.2, 40.0), wave, st.booleans())
 
 
+#: what a host with a wrong type table sends
+WRONG_TYPE_VALUES = (0, 1, 2, -1, 0.5, 2**40, NAN)
+
+
+def _pythonfmu(target):
+    """Whether the build's FMU runs on pythonfmu's binary (Fatal for every refusal but doStep's)."""
+    return "pythonfmu" in (_MD[target].generationTool or "").lower()
+
+
 def _ops(target):
     name = target[1]
     inputs = list(INPUTS[name])
@@ -164,6 +176,12 @@ def _ops(target):
                st.sampled_from(params).flatmap(
                    lambda v: _param_value(v).map(lambda x: {"op": "set_param", "name": v.name, "value": x})),
                st.just({"op": "reset"}), st.just({"op": "terminate"})]
+    if not _pythonfmu(target):
+        # a read or write through another type's function: refused (pythonfmu's binary
+        # can only refuse it with Fatal, which ends the case: its reproducer covers it)
+        variables = [v for v in _MD[target].modelVariables if v.causality != "independent"]
+        choices.append(st.builds(lambda v, x, get: {"op": "wrong_type", "name": v.name, "value": x, "get": get},
+                                 st.sampled_from(variables), st.sampled_from(WRONG_TYPE_VALUES), st.booleans()))
     if inputs:
         choices.append(st.lists(st.sampled_from(inputs), min_size=1, unique=True).flatmap(
             lambda names: st.fixed_dictionaries({n: _input_value(name, n) for n in names})).map(
@@ -171,6 +189,16 @@ def _ops(target):
         choices.append(choices[-1])
     return st.lists(st.one_of(*choices), min_size=1, max_size=20)
 
+
+#: defects known in a build (its directory): each has a reproducer below, marked xfail
+#: (strict) for that build, and the drawn cases of the build do not report it (every
+#: other property still holds); when it is fixed the reproducer passes, which fails the
+#: test, and the entry goes
+KNOWN_DEFECTS = {
+    # the Python FMUs take a doStep after terminate with OK and step on (PhysicsSlave.
+    # terminate does nothing, check_call does not know it); the native glue refuses it
+    "fmus": ("step-after-terminate",),
+}
 
 #: start times of the experiment: mostly 0, sometimes another finite time, rarely NaN
 #: (refused by setupExperiment / enterInitializationMode)
@@ -191,7 +219,8 @@ def cases(draw, target):
         if draw(st.integers(0, 5)) == 0:
             start[inp] = draw(_input_value(name, inp))
     t0 = draw(st.one_of(st.just(0.0), st.just(0.0), st.just(0.0), st.sampled_from(START_TIMES)))
-    return {"fmu": name, "fmus": build, "t0": t0, "params": params, "start": start, "ops": draw(_ops(target))}
+    return {"fmu": name, "fmus": build, "t0": t0, "params": params, "start": start, "ops": draw(_ops(target)),
+            **({"known": list(KNOWN_DEFECTS[build])} if build in KNOWN_DEFECTS else {})}
 
 
 @pytest.fixture(scope="module")
@@ -269,6 +298,16 @@ REPRODUCERS = {
                                                        {"op": "step", "h": 5e-324}, {"op": "step", "h": 1e-3}]},
     # an in-range C_1 of 1e-12 F (R_1 C_1 = 1e-14 s) made the first 0.1 ms step endless
     "battery-C_1-1e-12": {"fmu": "BatteryCircuit", "params": {"C_1": 1e-12}, "ops": [{"op": "step", "h": 1e-4}]},
+    # a doStep after terminate (FMI allows none) was taken with OK (KNOWN_DEFECTS)
+    "step-after-terminate": {"fmu": "SpEhsa", "ops": [{"op": "step", "h": 1e-3}, {"op": "terminate"},
+                                                      {"op": "step", "h": 1e-3}]},
+    # a variable read or written through another type's function: refused, and the host
+    # survives (pythonfmu's binary: Fatal, then freeInstance)
+    "spehsa-wrong-type": {"fmu": "SpEhsa", "ops": [{"op": "step", "h": 1e-3},
+                                                   {"op": "wrong_type", "name": "load_mode", "value": 1}]},
+    "battery-wrong-type": {"fmu": "BatteryCircuit", "ops": [{"op": "step", "h": 1e-3},
+                                                            {"op": "wrong_type", "name": "i_in", "value": 1,
+                                                             "get": True}]},
     # a fixed parameter written after initialisation was taken silently, and a state
     # round trip then built the physics with it (unchecked)
     "battery-R_src-after-init": {"fmu": "BatteryCircuit", "ops": [{"op": "step", "h": 1e-3},
@@ -292,12 +331,19 @@ EXPECTED_LOG = {
 }
 
 
+def _reproducer_run(build, name):
+    """One (build, reproducer) parameter; xfail (strict) where the defect is known."""
+    marks = [pytest.mark.xfail(strict=True, reason=f"known defect of {build} (KNOWN_DEFECTS)")
+             for known in KNOWN_DEFECTS.get(build, ()) if known == name]
+    return pytest.param(build, name, marks=marks, id=f"{build}/{name}")
+
+
 #: (build, reproducer) for every build that has the reproducer's FMU
-REPRODUCER_RUNS = [(build, name) for build in dict.fromkeys(b for b, _ in TARGETS) for name in REPRODUCERS
-                   if (build, REPRODUCERS[name]["fmu"]) in TARGETS]
+REPRODUCER_RUNS = [_reproducer_run(build, name) for build in dict.fromkeys(b for b, _ in TARGETS)
+                   for name in REPRODUCERS if (build, REPRODUCERS[name]["fmu"]) in TARGETS]
 
 
-@pytest.mark.parametrize("build, name", REPRODUCER_RUNS, ids=[f"{b}/{n}" for b, n in REPRODUCER_RUNS])
+@pytest.mark.parametrize("build, name", REPRODUCER_RUNS)
 def test_reproducer(pool, build, name):
     """Each reproducer keeps the host alive and every property of fuzz_runner holds, in
     every build fuzzed (either FMI version); those of EXPECTED_LOG are refused at
