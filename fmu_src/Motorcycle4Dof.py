@@ -203,7 +203,7 @@ class Motorcycle4Dof(PhysicsSlave):
         # _read_inputs; the comparisons also refuse NaN); anything else takes
         # PhysicsSlave's checked path, which names what it refuses
         ph = self.physics
-        if ph is not None and 0.0 < step_size <= self._h_fast:
+        if ph is not None and 0.0 < step_size <= self._h_fast and not self._terminated:
             t = self._t
             tol = TIME_RTOL * (t if t > step_size else step_size)
             inputs = self._read_inputs(self)

@@ -220,7 +220,7 @@ class SpEhsa(PhysicsSlave):
         # STATE of an Absorber is numbers only (no container), so the snapshot is the
         # attrgetter's tuple as it is.
         ph = self.physics
-        if ph is not None and 0.0 < step_size <= self._h_fast:
+        if ph is not None and 0.0 < step_size <= self._h_fast and not self._terminated:
             t = self._t
             tol = TIME_RTOL * (t if t > step_size else step_size)
             if -tol <= current_time - t <= tol and self.check_inputs() is None:

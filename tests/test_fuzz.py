@@ -194,11 +194,7 @@ def _ops(target):
 #: (strict) for that build, and the drawn cases of the build do not report it (every
 #: other property still holds); when it is fixed the reproducer passes, which fails the
 #: test, and the entry goes
-KNOWN_DEFECTS = {
-    # the Python FMUs take a doStep after terminate with OK and step on (PhysicsSlave.
-    # terminate does nothing, check_call does not know it); the native glue refuses it
-    "fmus": ("step-after-terminate",),
-}
+KNOWN_DEFECTS = {}
 
 #: start times of the experiment: mostly 0, sometimes another finite time, rarely NaN
 #: (refused by setupExperiment / enterInitializationMode)
@@ -298,7 +294,7 @@ REPRODUCERS = {
                                                        {"op": "step", "h": 5e-324}, {"op": "step", "h": 1e-3}]},
     # an in-range C_1 of 1e-12 F (R_1 C_1 = 1e-14 s) made the first 0.1 ms step endless
     "battery-C_1-1e-12": {"fmu": "BatteryCircuit", "params": {"C_1": 1e-12}, "ops": [{"op": "step", "h": 1e-4}]},
-    # a doStep after terminate (FMI allows none) was taken with OK (KNOWN_DEFECTS)
+    # a doStep after terminate (FMI allows none) was taken with OK by the Python FMUs
     "step-after-terminate": {"fmu": "SpEhsa", "ops": [{"op": "step", "h": 1e-3}, {"op": "terminate"},
                                                       {"op": "step", "h": 1e-3}]},
     # a variable read or written through another type's function: refused, and the host

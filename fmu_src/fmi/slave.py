@@ -182,6 +182,7 @@ class PhysicsSlave(Fmi2Slave):
         self.start_time = 0.0
         self._t = 0.0
         self._warned = set()
+        self._terminated = False       # after terminate: no doStep (FMI 2.0 state machine)
         self._bounds = ()
         self._snap = operator.attrgetter(*self.STATE) if self.STATE else None
         cls = type(self)
@@ -326,6 +327,8 @@ class PhysicsSlave(Fmi2Slave):
         """None, or why doStep(current_time, step_size) is refused before any physics:
         not initialised, a step that is not finite and positive, a communication point
         that is not the FMU's time, a step needing more than MAX_SUBSTEPS substeps."""
+        if self._terminated:
+            return "doStep called after terminate"
         if self.physics is None:
             return "doStep called before a successful exitInitializationMode"
         if not (step_size > 0.0 and math.isfinite(step_size)):
@@ -396,7 +399,9 @@ class PhysicsSlave(Fmi2Slave):
         pass
 
     def terminate(self):
-        pass
+        """End of the run: outputs stay readable, state can still be saved; a doStep
+        after it is refused (``check_call``), as the native glue's state machine does."""
+        self._terminated = True
 
     def _lookup(self, vrs, kind):
         out = []
@@ -468,7 +473,7 @@ class PhysicsSlave(Fmi2Slave):
                  "vars": {v.name: getattr(self, v.name) for v in self.vars.values()
                           if v.causality in (Fmi2Causality.parameter, Fmi2Causality.input)},
                  "warned": sorted(k for k in self._warned if isinstance(k, str)),
-                 "start_time": self.start_time, "time": self._t}
+                 "start_time": self.start_time, "time": self._t, "terminated": self._terminated}
         if self.physics is not None:
             state["physics"] = {name: _copy(getattr(self.physics, name)) for name in self.STATE}
         return state
@@ -484,11 +489,12 @@ class PhysicsSlave(Fmi2Slave):
             reason, applied = f"the FMU state cannot be read ({type(e).__name__}: {e})", None
         if reason:
             self._fail(f"setFMUstate refused: {reason}; the instance is unchanged")
-        vars_, warned, start_time, time, physics, bounds = applied
+        vars_, warned, start_time, time, terminated, physics = applied
         for name, value in vars_.items():
             setattr(self, name, value)
         self._warned = warned
         self.start_time = start_time
+        self._terminated = terminated
         if physics is None:
             self.physics = None
             self._t = start_time
@@ -520,9 +526,12 @@ class PhysicsSlave(Fmi2Slave):
         for name, value in (("start_time", start_time), ("time", time)):
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 return f"{name} = {value!r} in the FMU state is not a finite number", None
+        terminated = state.get("terminated")
+        if not isinstance(terminated, bool):
+            return f"terminated = {terminated!r} in the FMU state is not a boolean", None
         phys = state.get("physics")
         if phys is None:
-            return None, (dict(vars_), set(warned), float(start_time), float(time), None, None)
+            return None, (dict(vars_), set(warned), float(start_time), float(time), terminated, None)
         params = {p.name: vars_[p.name] for p in self.TABLE}
         problems = self.check_parameters(params)
         if problems:
@@ -557,7 +566,7 @@ class PhysicsSlave(Fmi2Slave):
         reason = self.check_state(fresh)
         if reason:
             return reason, None
-        return None, (dict(vars_), set(warned), float(start_time), float(time), fresh, None)
+        return None, (dict(vars_), set(warned), float(start_time), float(time), terminated, fresh)
 
     def check_state(self, physics):
         """Hook: None, or why a physics object built from a blob is not a state this

@@ -4,8 +4,9 @@ a state must pass before setFMUstate applies any of it.
 A blob is a JSON object with a header -- ``format`` (FORMAT), ``version`` (VERSION),
 ``model`` (the slave's model name) and ``guid`` (the GUID of the FMU's model
 description) -- and the content: ``vars`` (parameters and inputs by name), ``time`` (the
-next communication point), ``start_time``, ``warned`` and ``physics`` (the physics
-object's STATE attributes, once initialised). A blob of another model, another build
+next communication point), ``start_time``, ``warned``, ``terminated`` (terminate was
+called: a doStep is refused) and ``physics`` (the physics object's STATE attributes,
+once initialised). A blob of another model, another build
 or another format is refused; so is content of the wrong type, a non-finite number, or
 a parameter out of its range.
 """
@@ -16,7 +17,7 @@ import re
 from pathlib import Path
 
 FORMAT = "sp-ehsa-fmu-state"
-VERSION = 1
+VERSION = 2          # 2: ``terminated`` added
 
 
 def model_guid(resources):
