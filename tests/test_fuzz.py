@@ -1,13 +1,24 @@
-"""Property-based fuzzing of the four FMUs, each case in a child process.
+"""Property-based fuzzing of the four FMUs and the native builds, each case in a child process.
+
+The builds fuzzed (``fuzz_runner.TARGETS``) are the Python FMUs in fmus/ (FMI 2.0) and the
+native FMI 3.0 build in fmus/native/fmi3 (SpEhsa, BatteryCircuit), or the directories
+``SPEHSA_FUZZ_FMUS`` lists (``make fuzz``: those and fmus/native/fmi2). Each FMU is driven
+through its own FMI version's calls (``fuzz_host``: fmi3InstantiateCoSimulation,
+fmi3EnterInitializationMode with the start time, fmi3DoStep and its outputs,
+Float64 / Int32 / Int64 for the Enumerations, fmi3Get/SetFMUState and serialization,
+fmi3FreeInstance) and checked against the same properties.
 
 What is drawn (hypothesis): parameter sets (a few parameters moved inside and outside the
 min/max of each model description, and to the edge floats 0, 5e-324, 1e-300, -1, 1e300,
 NaN, +-inf), start values, input sequences (jumps, sine waves with their rates, edge
-values), step sizes (0, negative, subnormal, NaN, inf, 1 ms ... 1e6 s) and communication
-points that go backwards or jump, and call orders (inputs set between steps, FMU state
-taken and restored, serialized and deserialized, a truncated / garbage / foreign /
-poisoned state blob offered, a fixed parameter written after initialisation, reset and
-re-initialisation, terminate), always ended by freeInstance as FMPy does.
+values), start times (0, others, NaN), step sizes (0, negative, subnormal, NaN, inf,
+1 ms ... 1e6 s) and communication points that go backwards or jump, and call orders
+(inputs set between steps, FMU state taken and restored, also after a refusal with Error,
+serialized and deserialized, a truncated / garbage / foreign / poisoned state blob or one
+of the other FMI version's build offered, a fixed parameter written after initialisation,
+a variable read or written through another type's function (not on pythonfmu's binary,
+where that is Fatal by design: a reproducer covers it), reset and re-initialisation,
+terminate and a doStep after it), always ended by freeInstance as FMPy does.
 
 What must hold (``tests/fuzz_runner.py`` checks it in the child, the test asserts it):
 the host process survives every case, freeInstance included, and answers within the
@@ -16,15 +27,18 @@ timeout; an OK status never comes with a non-finite output or a failing getter; 
 energy stored at the start (E_elec + E_stored <= E_mech, margin 1e-9 of the books +
 1e-12 J); BatteryCircuit's books close (E_in = E_batt + E_dump + E_aux + E_stored +
 E_loss, same margin); a refused call (Discard, Error) leaves every output and the
-serialized state bit for bit unchanged, and no refusal is silent; a restored state gives
-back the outputs it was taken with, and reset plus the same initialisation gives the
-first initialisation's outputs.
+serialized state bit for bit unchanged, and no refusal is silent; only pythonfmu's binary
+returns Fatal (and never from doStep); a doStep after terminate and an access through
+the wrong type are refused, and terminate changes no output; FMI 3.0's doStep reports no early return, no event
+and the FMU's time as lastSuccessfulTime; a restored state gives back the outputs it was
+taken with, and reset plus the same initialisation gives the first initialisation's outputs.
 
-`make test` runs a bounded, derandomized number of examples (repeatable in CI);
-`make fuzz` (``SPEHSA_FUZZ_PROFILE=fuzz``, ``SPEHSA_FUZZ_EXAMPLES``, default 1000 per
-FMU) runs many more with random seeds and keeps failures in ``.hypothesis/``. A failure
-prints the case as JSON; ``python tests/fuzz_runner.py --replay 'CASE'`` reruns it.
-The explicit cases at the end are reproducers of defects found this way.
+`make test` runs a bounded, derandomized number of examples per FMU of each build (25,
+repeatable in CI); `make fuzz` (``SPEHSA_FUZZ_PROFILE=fuzz``, ``SPEHSA_FUZZ_EXAMPLES``,
+default 1000 per FMU) runs many more with random seeds and keeps failures in
+``.hypothesis/``. A failure prints the case as JSON (with its build); ``python
+tests/fuzz_runner.py --replay 'CASE'`` reruns it. The explicit cases at the end are
+reproducers of defects found this way, run against every build that has their FMU.
 """
 
 import math
@@ -35,7 +49,8 @@ from fmpy import read_model_description
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from fuzz_runner import FMU_NAMES, FMUS, Pool
+from fuzz_host import INT32_RANGE, INT64_RANGE, is_integer
+from fuzz_runner import TARGETS, Pool, fmu_path
 
 PROFILE = os.environ.get("SPEHSA_FUZZ_PROFILE", "ci")
 if PROFILE == "fuzz":
@@ -72,11 +87,12 @@ WAVES = {
                        {"dz_road_front": "z_road_front", "dz_road_rear": "z_road_rear"}),
 }
 
-_MD = {name: read_model_description(str(FMUS / f"{name}.fmu")) for name in FMU_NAMES}
+#: (build, model) -> its model description; a build is a directory of FMUs (fuzz_runner.TARGETS)
+_MD = {target: read_model_description(str(fmu_path({"fmus": target[0], "fmu": target[1]}))) for target in TARGETS}
 
 
-def _parameters(name):
-    return [v for v in _MD[name].modelVariables if v.causality == "parameter"]
+def _parameters(target):
+    return [v for v in _MD[target].modelVariables if v.causality == "parameter"]
 
 
 def _float(lo=-1e6, hi=1e6):
@@ -87,9 +103,11 @@ def _param_value(var):
     """A value for one parameter: in range, on or just past a bound, scaled, or an edge float."""
     lo = float(var.min) if var.min is not None else -1e6
     hi = float(var.max) if var.max is not None else 1e6
-    if var.type == "Integer":
+    if is_integer(var):
+        # an FMI 3.0 Enumeration is written as an Int64: values past the Int32 range too
+        edges = INT64_RANGE + (INT32_RANGE[0] - 1, INT32_RANGE[1] + 1) if var.type == "Enumeration" else ()
         return st.one_of(st.integers(int(lo), int(hi)), st.integers(int(lo) - 3, int(hi) + 3),
-                         st.sampled_from([-2**31, 2**31 - 1]))
+                         st.sampled_from(INT32_RANGE + edges))
     start = float(var.start)
     near = [lo, hi, math.nextafter(lo, -INF), math.nextafter(hi, INF), hi * (1 + 1e-9), lo - 1.0]
     scaled = [start * f for f in (1e-9, 1e-3, 0.1, 10.0, 1e3, 1e9)] if start else [1e-9, 1e-3]
@@ -97,11 +115,11 @@ def _param_value(var):
                      st.sampled_from(EDGE_FLOATS))
 
 
-def _switch_values(name):
-    """In-range values for every switch (small Integer range): each case picks a mode."""
+def _switch_values(target):
+    """In-range values for every switch (small integer range): each case picks a mode."""
     out = {}
-    for v in _parameters(name):
-        if v.type == "Integer" and v.max is not None and int(v.max) - int(v.min) <= 8:
+    for v in _parameters(target):
+        if is_integer(v) and v.max is not None and int(v.max) - int(v.min) <= 8:
             out[v.name] = st.integers(int(v.min), int(v.max))
     return st.fixed_dictionaries(out)
 
@@ -137,17 +155,33 @@ def _sine(name):
                      st.integers(1, 80), st.sampled_from(GOOD_STEPS), _float(0.2, 40.0), wave, st.booleans())
 
 
-def _ops(name):
+#: what a host with a wrong type table sends
+WRONG_TYPE_VALUES = (0, 1, 2, -1, 0.5, 2**40, NAN)
+
+
+def _pythonfmu(target):
+    """Whether the build's FMU runs on pythonfmu's binary (Fatal for every refusal but doStep's)."""
+    return "pythonfmu" in (_MD[target].generationTool or "").lower()
+
+
+def _ops(target):
+    name = target[1]
     inputs = list(INPUTS[name])
-    params = [v for v in _parameters(name)]
+    params = [v for v in _parameters(target)]
     choices = [_step(), _step(), _step(), _sine(name),
                st.just({"op": "get_state"}), st.just({"op": "set_state"}), st.just({"op": "roundtrip"}),
                st.builds(lambda k: {"op": "bad_blob", "kind": k},
-                         st.sampled_from(["truncated", "empty", "garbage", "foreign", "json:nan", "json:-1",
-                                          "json:1e300", "json:0"])),
+                         st.sampled_from(["truncated", "empty", "garbage", "foreign", "other-version",
+                                          "json:nan", "json:-1", "json:1e300", "json:0"])),
                st.sampled_from(params).flatmap(
                    lambda v: _param_value(v).map(lambda x: {"op": "set_param", "name": v.name, "value": x})),
                st.just({"op": "reset"}), st.just({"op": "terminate"})]
+    if not _pythonfmu(target):
+        # a read or write through another type's function: refused (pythonfmu's binary
+        # can only refuse it with Fatal, which ends the case: its reproducer covers it)
+        variables = [v for v in _MD[target].modelVariables if v.causality != "independent"]
+        choices.append(st.builds(lambda v, x, get: {"op": "wrong_type", "name": v.name, "value": x, "get": get},
+                                 st.sampled_from(variables), st.sampled_from(WRONG_TYPE_VALUES), st.booleans()))
     if inputs:
         choices.append(st.lists(st.sampled_from(inputs), min_size=1, unique=True).flatmap(
             lambda names: st.fixed_dictionaries({n: _input_value(name, n) for n in names})).map(
@@ -156,18 +190,33 @@ def _ops(name):
     return st.lists(st.one_of(*choices), min_size=1, max_size=20)
 
 
+#: defects known in a build (its directory): each has a reproducer below, marked xfail
+#: (strict) for that build, and the drawn cases of the build do not report it (every
+#: other property still holds); when it is fixed the reproducer passes, which fails the
+#: test, and the entry goes
+KNOWN_DEFECTS = {}
+
+#: start times of the experiment: mostly 0, sometimes another finite time, rarely NaN
+#: (refused by setupExperiment / enterInitializationMode)
+START_TIMES = (0.25, -1.5, 100.0, NAN)
+
+
 @st.composite
-def cases(draw, name):
-    """One fuzz case of FMU ``name``: parameters, start values and a call sequence."""
-    params = draw(_switch_values(name))
-    moved = draw(st.lists(st.sampled_from(_parameters(name)), max_size=3, unique_by=lambda v: v.name))
+def cases(draw, target):
+    """One fuzz case of the FMU ``target`` (build, model): parameters, start values, the
+    start time and a call sequence."""
+    build, name = target
+    params = draw(_switch_values(target))
+    moved = draw(st.lists(st.sampled_from(_parameters(target)), max_size=3, unique_by=lambda v: v.name))
     for v in moved:
         params[v.name] = draw(_param_value(v))
     start = {}
     for inp in INPUTS[name]:
         if draw(st.integers(0, 5)) == 0:
             start[inp] = draw(_input_value(name, inp))
-    return {"fmu": name, "params": params, "start": start, "ops": draw(_ops(name))}
+    t0 = draw(st.one_of(st.just(0.0), st.just(0.0), st.just(0.0), st.sampled_from(START_TIMES)))
+    return {"fmu": name, "fmus": build, "t0": t0, "params": params, "start": start, "ops": draw(_ops(target)),
+            **({"known": list(KNOWN_DEFECTS[build])} if build in KNOWN_DEFECTS else {})}
 
 
 @pytest.fixture(scope="module")
@@ -177,13 +226,17 @@ def pool():
     p.close()
 
 
-@pytest.mark.parametrize("name", FMU_NAMES)
-def test_fuzz(pool, name):
-    """Every drawn case of this FMU keeps the host alive and every property of
-    fuzz_runner holds (see the module docstring)."""
+def _target_id(target):
+    return f"{target[0]}/{target[1]}"
+
+
+@pytest.mark.parametrize("target", TARGETS, ids=_target_id)
+def test_fuzz(pool, target):
+    """Every drawn case of this FMU (of either FMI version) keeps the host alive and every
+    property of fuzz_runner holds (see the module docstring)."""
 
     @SETTINGS
-    @given(cases(name))
+    @given(cases(target))
     def check(case):
         pool.check(case)
 
@@ -241,6 +294,16 @@ REPRODUCERS = {
                                                        {"op": "step", "h": 5e-324}, {"op": "step", "h": 1e-3}]},
     # an in-range C_1 of 1e-12 F (R_1 C_1 = 1e-14 s) made the first 0.1 ms step endless
     "battery-C_1-1e-12": {"fmu": "BatteryCircuit", "params": {"C_1": 1e-12}, "ops": [{"op": "step", "h": 1e-4}]},
+    # a doStep after terminate (FMI allows none) was taken with OK by the Python FMUs
+    "step-after-terminate": {"fmu": "SpEhsa", "ops": [{"op": "step", "h": 1e-3}, {"op": "terminate"},
+                                                      {"op": "step", "h": 1e-3}]},
+    # a variable read or written through another type's function: refused, and the host
+    # survives (pythonfmu's binary: Fatal, then freeInstance)
+    "spehsa-wrong-type": {"fmu": "SpEhsa", "ops": [{"op": "step", "h": 1e-3},
+                                                   {"op": "wrong_type", "name": "load_mode", "value": 1}]},
+    "battery-wrong-type": {"fmu": "BatteryCircuit", "ops": [{"op": "step", "h": 1e-3},
+                                                            {"op": "wrong_type", "name": "i_in", "value": 1,
+                                                             "get": True}]},
     # a fixed parameter written after initialisation was taken silently, and a state
     # round trip then built the physics with it (unchecked)
     "battery-R_src-after-init": {"fmu": "BatteryCircuit", "ops": [{"op": "step", "h": 1e-3},
@@ -264,17 +327,29 @@ EXPECTED_LOG = {
 }
 
 
-@pytest.mark.parametrize("name", REPRODUCERS)
-def test_reproducer(pool, name):
-    """Each reproducer keeps the host alive and every property of fuzz_runner holds; those
-    of EXPECTED_LOG are refused at exitInitializationMode with exactly that message."""
-    case = REPRODUCERS[name]
-    if case["fmu"] not in FMU_NAMES:  # only with SPEHSA_FUZZ_FMUS naming a partial build
-        pytest.skip(f"{case['fmu']}.fmu is not in {FMUS}")
-    result = pool.check({"params": {}, **case})
+def _reproducer_run(build, name):
+    """One (build, reproducer) parameter; xfail (strict) where the defect is known."""
+    marks = [pytest.mark.xfail(strict=True, reason=f"known defect of {build} (KNOWN_DEFECTS)")
+             for known in KNOWN_DEFECTS.get(build, ()) if known == name]
+    return pytest.param(build, name, marks=marks, id=f"{build}/{name}")
+
+
+#: (build, reproducer) for every build that has the reproducer's FMU
+REPRODUCER_RUNS = [_reproducer_run(build, name) for build in dict.fromkeys(b for b, _ in TARGETS)
+                   for name in REPRODUCERS if (build, REPRODUCERS[name]["fmu"]) in TARGETS]
+
+
+@pytest.mark.parametrize("build, name", REPRODUCER_RUNS)
+def test_reproducer(pool, build, name):
+    """Each reproducer keeps the host alive and every property of fuzz_runner holds, in
+    every build fuzzed (either FMI version); those of EXPECTED_LOG are refused at
+    exitInitializationMode (Error, or Fatal from pythonfmu's binary, which has no other
+    way) with exactly that message."""
+    result = pool.check({"params": {}, **REPRODUCERS[name], "fmus": build})
     pool.flush()
     if name in EXPECTED_LOG:
-        assert [-1, "init", "Fatal"] in result["trace"], result["trace"]     # exitInitializationMode
+        init = [s for k, op, s in result["trace"] if k == -1 and op == "init"]
+        assert init in (["Error"], ["Fatal"]), result["trace"]                                  # refused
         assert not any(s in ("OK", "Warning") for _, _, s in result["trace"]), result["trace"]  # no step taken
         for needle in EXPECTED_LOG[name]:
             assert any(line.startswith("Error: " + needle) for line in result["log"]), (needle, result["log"])
