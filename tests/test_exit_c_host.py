@@ -21,6 +21,7 @@ import os
 import re
 import subprocess
 import sys
+import sysconfig
 import textwrap
 import zipfile
 
@@ -32,6 +33,7 @@ from harness.build import FMUS
 from test_hosts import C_SOURCE, FMI_HEADERS, libpython
 
 FMU = FMUS / "SpEhsa.fmu"
+EMBED_SOURCE = C_SOURCE.parent / "embed_host.c"
 N_STEPS = 3                  # valgrind runs the interpreter about 50 times slower
 
 SITECUSTOMIZE = """
@@ -44,32 +46,37 @@ atexit.register(_finalised)
 
 
 def valgrind_records(text):
-    """The error records of a valgrind log, each as its list of lines. A record of
-    another thread than the last one is headed by a line "Thread N:" with no blank line
-    before the record: that line is dropped, so each record starts with its kind."""
+    """The error records of a valgrind log, each as its list of lines. Only valgrind's
+    lines count (the host's own stderr lines are interleaved with them), and a record
+    of another thread than the last one is headed by a line "Thread N:" with no blank
+    line before the record: that line is dropped, so each record starts with its kind."""
     records, current = [], []
     for line in text.splitlines():
-        body = re.sub(r"^==\d+== ?", "", line)
-        if re.fullmatch(r"Thread \d+:", body.strip()):
+        m = re.match(r"==\d+== ?(.*)$", line)
+        if m is None or re.fullmatch(r"Thread \d+:", m.group(1).strip()):
             continue
-        if body.strip():
-            current.append(body)
+        if m.group(1).strip():
+            current.append(m.group(1))
         elif current:
             records.append(current)
             current = []
     return records + ([current] if current else [])
 
 
+def gcc_build(source, exe, *flags):
+    """Compile one C file of tests/c_host with warnings as errors."""
+    gcc = require_tool("gcc")
+    r = subprocess.run([gcc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{FMI_HEADERS}",
+                        str(source), "-o", str(exe), *flags], capture_output=True, text=True)
+    assert r.returncode == 0, f"gcc failed:\n{r.stderr}"
+    return exe
+
+
 @pytest.fixture(scope="module")
 def host(tmp_path_factory):
     """The compiled C host and a private extraction of SpEhsa.fmu."""
-    gcc = require_tool("gcc")
     d = tmp_path_factory.mktemp("exit_c_host")
-    exe = d / "fmi2_host"
-    r = subprocess.run([gcc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror",
-                        f"-I{FMI_HEADERS}", str(C_SOURCE), "-o", str(exe), "-ldl"],
-                       capture_output=True, text=True)
-    assert r.returncode == 0, f"gcc failed:\n{r.stderr}"
+    exe = gcc_build(C_SOURCE, d / "fmi2_host", "-ldl")
     with zipfile.ZipFile(FMU) as z:
         z.extractall(d / "SpEhsa")
     md = read_model_description(str(d / "SpEhsa"))
@@ -77,38 +84,69 @@ def host(tmp_path_factory):
             "vr": {v.name: v.valueReference for v in md.modelVariables}}
 
 
-def test_no_freed_memory_is_used_at_exit_of_a_c_host(host):
-    """One instance, three 1 ms steps of a moving stroke, freed; then the host returns
-    from main and glibc runs the exit handlers, under valgrind."""
+def run_under_valgrind(host, cmd, preload, tag, finalised=True):
+    """Run ``cmd`` under valgrind with a Python exit probe on PYTHONPATH; assert that it
+    exits 0, that no invalid access has a frame in an FMU binary, and that the
+    interpreter's atexit handlers ran once (none if not ``finalised``); returns the
+    CompletedProcess."""
     valgrind = require_tool("valgrind", install="apt-get install valgrind")
-    d, vr = host["tmp"], host["vr"]
+    d = host["tmp"]
     site = d / "site"
     site.mkdir(exist_ok=True)
     (site / "sitecustomize.py").write_text(SITECUSTOMIZE)
-    probe = d / "exit_probe.txt"
+    probe = d / f"exit_probe_{tag}.txt"
     probe.unlink(missing_ok=True)
-    inputs, out = d / "in.csv", d / "out.csv"
-    # x, v: a 10 mm/s compression from mid-stroke; R_load 5 Ohm (load_mode 1)
-    inputs.write_text("".join(f"{0.02 + 0.01 * k * 1e-3!r},0.01,5.0\n" for k in range(N_STEPS)))
-    cmd = [valgrind, "--error-limit=no", "--num-callers=12", str(host["exe"]),
-           "-d", str(host["dir"]), "-m", host["md"].coSimulation.modelIdentifier,
-           "-g", host["md"].guid, "-h", "0.001", "-i", f"{vr['load_mode']}=1",
-           "-u", ",".join(str(vr[n]) for n in ("x", "v", "R_load")), "-c", str(inputs),
-           "-y", ",".join(str(vr[n]) for n in ("F", "E_mech")), "-o", str(out)]
     env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH")}
-    env.update(LD_PRELOAD=str(libpython()), PYTHONMALLOC="malloc", PYTHONPATH=str(site),
-               EXIT_PROBE=str(probe))
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=1200, env=env)
+    env.update(PYTHONMALLOC="malloc", PYTHONPATH=str(site), EXIT_PROBE=str(probe))
+    if preload:
+        env["LD_PRELOAD"] = str(libpython())
+    r = subprocess.run([valgrind, "--error-limit=no", "--num-callers=12", *map(str, cmd)],
+                       capture_output=True, text=True, timeout=1200, env=env)
     assert r.returncode == 0 and f"{N_STEPS} steps done" in r.stderr, r.stderr[-3000:]
-    rows = out.read_text().splitlines()
-    assert rows[0] == f"time,vr{vr['F']},vr{vr['E_mech']}" and len(rows) == 1 + N_STEPS
-    F, E_mech = (float(x) for x in rows[-1].split(",")[1:])
-    assert F != 0.0 and E_mech > 0.0, rows          # the absorber did work: a real run
     binary = re.compile(r"binaries/linux64/\w+\.so\)")
     bad = [rec for rec in valgrind_records(r.stderr)
            if re.match(r"Invalid (read|write|free)", rec[0]) and any(binary.search(x) for x in rec)]
     assert bad == [], "\n\n".join("\n".join(rec) for rec in bad)
-    assert probe.read_text() == "finalised orig_argv=[]\n"      # Py_Finalize ran, once
+    ran = probe.read_text() if probe.exists() else ""
+    assert ran == ("finalised orig_argv=[]\n" if finalised else ""), ran   # Py_Finalize: once
+    return r
+
+
+def test_no_freed_memory_is_used_at_exit_of_a_c_host(host):
+    """One instance, three 1 ms steps of a moving stroke, freed; then the host returns
+    from main and glibc runs the exit handlers, under valgrind."""
+    d, vr = host["tmp"], host["vr"]
+    inputs, out = d / "in.csv", d / "out.csv"
+    # x, v: a 10 mm/s compression from mid-stroke; R_load 5 Ohm (load_mode 1)
+    inputs.write_text("".join(f"{0.02 + 0.01 * k * 1e-3!r},0.01,5.0\n" for k in range(N_STEPS)))
+    run_under_valgrind(host, [
+        host["exe"], "-d", host["dir"], "-m", host["md"].coSimulation.modelIdentifier,
+        "-g", host["md"].guid, "-h", "0.001", "-i", f"{vr['load_mode']}=1",
+        "-u", ",".join(str(vr[n]) for n in ("x", "v", "R_load")), "-c", inputs,
+        "-y", ",".join(str(vr[n]) for n in ("F", "E_mech")), "-o", out], True, "c_host")
+    rows = out.read_text().splitlines()
+    assert rows[0] == f"time,vr{vr['F']},vr{vr['E_mech']}" and len(rows) == 1 + N_STEPS
+    F, E_mech = (float(x) for x in rows[-1].split(",")[1:])
+    assert F != 0.0 and E_mech > 0.0, rows          # the absorber did work: a real run
+
+
+@pytest.mark.parametrize("finalize", [1, 0], ids=["Py_Finalize_first", "no_Py_Finalize"])
+def test_no_freed_memory_is_used_at_exit_of_an_embedding_host(host, finalize):
+    """A C program that starts Python itself (tests/c_host/embed_host.c) also has no
+    command line in ``sys.orig_argv``, so the release goes to the C exit handlers there
+    too; the binary's PyState then holds an ended thread, as in a Python host. Whether
+    the program finalises Python before it exits or not, nothing invalid happens; its
+    Py_Finalize runs Python's atexit handlers once, and without it none run (the binary
+    finalises only an interpreter it started)."""
+    cfg = sysconfig.get_config_var
+    libdir = cfg("LIBDIR")
+    exe = gcc_build(EMBED_SOURCE, host["tmp"] / "embed_host",
+                    f"-I{sysconfig.get_paths()['include']}", f"-L{libdir}",
+                    f"-lpython{cfg('LDVERSION')}", f"-Wl,-rpath,{libdir}", "-ldl")
+    md = host["md"]
+    r = run_under_valgrind(host, [exe, host["dir"], md.coSimulation.modelIdentifier, md.guid,
+                                  finalize], False, f"embed{finalize}", finalised=bool(finalize))
+    assert f"finalize {finalize}" in r.stderr
 
 
 def test_python_host_registers_once_per_binary(tmp_path):
