@@ -18,7 +18,10 @@ The corner that broke this before: a load that switches while current flows (R_l
 5 Ohm to an open circuit, or R_comp = 1e9 Ohm against R_ext = 3 Ohm at each reversal):
 the trapezoid of R i^2 over a piece many electrical time constants long booked
 R h/2 i0^2 for an energy of L_i i0^2/2 (57 kJ delivered for 1.3 J of work). Such a
-piece now books the loop's power balance (``sp_ehsa.absorber.STIFF_PIECE``).
+piece now books the loop's power balance (``sp_ehsa.absorber.STIFF_PIECE``). And on
+the bridge, a rotor-inductance mode ringing through zero within a piece ran the diode
+pair backwards where the piece's end read as conducting again (61 % of the books from
+nothing): the block is now located as a regime change.
 """
 
 import math
@@ -114,13 +117,10 @@ def books(a):
 @example((dict(DEFAULTS, load_mode=1), (5.0, 1e9), 10, 0.01, 2.0, 1e-3, 12.0))   # the defect below
 def test_spehsa_never_delivers_more_than_it_is_given(case):
     """E_elec + E_stored <= E_mech (+ round-off) and the audit within AUDIT_RTOL after every
-    accepted step, at the corners of the electrical box with the rotor-inductance mode
-    either overdamped or resolved by the substep (see ``test_underdamped_fast_mode``)."""
+    accepted step, at the corners of the electrical box, the rotor-inductance mode
+    overdamped, resolved by the substep or ringing many times within it."""
     p, *drive = case
     params = dict(DEFAULTS, **p)
-    we_h, zeta = electromechanical_mode(params)
-    if not (zeta >= 1.0 or we_h <= 5.0):
-        return          # the region the next test documents
     for a in run_spehsa(p, *drive):
         excess, residual, scale = books(a)
         assert excess <= ENERGY_RTOL * scale + ENERGY_ATOL, (excess, scale, a.E)
@@ -154,16 +154,29 @@ def test_underdamped_fast_mode():
         assert excess <= ENERGY_RTOL * scale + ENERGY_ATOL, (excess, scale)
 
 
-@pytest.mark.xfail(strict=True, reason="still short: on the bridge (load_mode 2) the loop resistance is R_i"
-                   " alone; at R_i = 0.01 Ohm, K_gen = K_i = 1 the rotor-inductance mode rings at omega_e h_max"
-                   " = 30 and v_bus times the trapezoid of |i| (no power-balance books in load_mode 2) delivers"
-                   " 0.6 % of the books more than it is given; h_max = 2e-4 s holds")
-def test_underdamped_fast_mode_on_the_bridge():
-    """The corner left open: the bridge's books over a substep the mode rings in."""
-    p = {"K_gen": 1.0, "K_i": 1.0, "R_i": 0.01, "L_i": 5e-5, "load_mode": 2}
-    for a in run_spehsa(p, (1e-6, 1e9), 7, 0.003, 30.0, 2e-3, 48.0):
+@pytest.mark.parametrize("K", [0.3, 1.0])
+def test_a_mode_ringing_through_zero_on_the_bridge_converges(K):
+    """The bridge (load_mode 2: the loop resistance is R_i alone) at R_i = 0.01 Ohm, K_gen
+    = K_i = K: the rotor-inductance mode rings (zeta 0.011 / 0.003, omega_e h_max 9 / 30)
+    and its current swings through zero while the EMF is still above v_bus + 2 V_f, so a
+    piece ends conducting again. The pair blocking at the zero was not located there: the
+    piece ran the pair backwards (the bus driving the rotor) and booked it as delivered:
+    at K = 0.3, 61 % of the books more than given, E_mech 113 J for 199 J. Now: no
+    energy from nothing after any step, and the default h_max = 1 ms within 1 % (E_mech)
+    and 2 % (E_elec) of h_max = 10 us (measured 0.03 % / 0.7 %, 0.004 % / 0.2 %), the
+    audit within 1 %."""
+    p = {"K_gen": K, "K_i": K, "R_i": 0.01, "L_i": 5e-5, "load_mode": 2}
+    drive = ((1e-6, 1e9), 7, 0.003, 30.0, 2e-3, 48.0)
+    assert electromechanical_mode(dict(DEFAULTS, **p))[1] < 0.05
+    for a in run_spehsa(p, *drive):
         excess, residual, scale = books(a)
         assert excess <= ENERGY_RTOL * scale + ENERGY_ATOL, (excess, scale)
+    assert a.steps == 100 and abs(residual) <= 1e-2 * scale
+    for ref in run_spehsa(dict(p, h_max=1e-5), *drive):
+        pass
+    assert ref.steps == 100 and ref.E_elec > 0.1 * ref.E_mech
+    assert a.E_mech == pytest.approx(ref.E_mech, rel=1e-2)
+    assert a.E_elec == pytest.approx(ref.E_elec, rel=2e-2)
 
 
 # ------------------------------------------------------------------ BatteryCircuit

@@ -229,6 +229,11 @@ def _spehsa_cases():
         "bridge onto 12 V": ({"load_mode": 2}, _stroke_sine(0.012, 5.0), 5.0, 12.0, 1000,
                              lambda r: r["i_dc"].max() > 10.0
                              and 0.05 < np.mean(r["i_dc"] < 1e-3 * r["i_dc"].max()) < 0.95),
+        # R_i = 0.01 Ohm, K = 0.3: the rotor-inductance mode rings through zero inside
+        # pieces whose end reads as conducting (the block located by halving)
+        "bridge, current ringing through zero": ({"load_mode": 2, "K_gen": 0.3, "K_i": 0.3, "R_i": 0.01},
+                                                 _stroke_sine(0.003, 30.0), 5.0, 48.0, 1000,
+                                                 lambda r: r["E_elec"][-1] > 100.0),
     }
 
 

@@ -438,11 +438,20 @@ class Absorber:
         d1 = P0[0] * d + P0[1] * u + P0[2] * i + P0[3] * v + k0
         u1 = P1[0] * d + P1[1] * u + P1[2] * i + P1[3] * v + k1
         i1 = P2[0] * d + P2[1] * u + P2[2] * i + P2[3] * v + k2
+        blocked = False
         if mode2:
             cond = upd.cond
             if cond and i1 * cond < 0.0:
-                i1 = 0.0  # the conducting diode pair blocks as its current reaches zero
-        if depth < MAX_DEPTH and regime_code(d1, u1, i1, v, self.v_bus) != code:
+                # the conducting diode pair blocks as its current reaches zero: a regime
+                # change inside the piece, located by halving like any other, even where
+                # the end state reads as conducting again (an EMF still above v_bus +
+                # 2 V_f: a rotor-inductance mode ringing through zero). Not located, the
+                # piece ran the pair backwards past the zero, the bus driving the rotor,
+                # and booked that as delivered (61 % of the books from nothing at K_gen =
+                # K_i = 0.3, R_i = 0.01 Ohm: tests/test_energy_corners.py)
+                i1 = 0.0
+                blocked = True
+        if depth < MAX_DEPTH and (blocked or regime_code(d1, u1, i1, v, self.v_bus) != code):
             self._advance(0.5 * h, depth + 1)
             self._advance(0.5 * h, depth + 1)
             return

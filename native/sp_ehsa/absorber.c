@@ -406,7 +406,7 @@ static int advance(Absorber *a, double h, int depth, int switched, double *impul
     const AbsorberUpdate *up;
     const double *P0, *P1, *P2, *imp;
     double v, d, u, i, k0, k1, k2, ki, d1, u1, i1, G, w0, w1, tf0, tf1, Ki, ii, hh;
-    int code, mode2 = a->mode == 2;
+    int code, blocked, mode2 = a->mode == 2;
     if (switched && depth < ABSORBER_MAX_DEPTH) {
         if (advance(a, 0.5 * h, depth + 1, 1, impulse) != 0) {
             return -1;
@@ -442,10 +442,12 @@ static int advance(Absorber *a, double h, int depth, int switched, double *impul
     d1 = P0[0] * d + P0[1] * u + P0[2] * i + P0[3] * v + k0;
     u1 = P1[0] * d + P1[1] * u + P1[2] * i + P1[3] * v + k1;
     i1 = P2[0] * d + P2[1] * u + P2[2] * i + P2[3] * v + k2;
+    blocked = 0;
     if (mode2 && up->cond && i1 * (double)up->cond < 0.0) {
         i1 = 0.0;       /* the conducting diode pair blocks as its current reaches zero */
+        blocked = 1;    /* a regime change inside the piece, even where the end reads as conducting */
     }
-    if (depth < ABSORBER_MAX_DEPTH && regime_code(a, d1, u1, i1, v, s->v_bus) != code) {
+    if (depth < ABSORBER_MAX_DEPTH && (blocked || regime_code(a, d1, u1, i1, v, s->v_bus) != code)) {
         if (advance(a, 0.5 * h, depth + 1, 0, impulse) != 0) {
             return -1;
         }
