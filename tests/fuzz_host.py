@@ -189,6 +189,17 @@ class Instance:
         """FMI 3.0 passes the number of values after the array; FMI 2.0 does not."""
         return ()
 
+    def read_time(self):
+        """(status, the FMU's time [s]) read from its independent variable, or None where
+        the FMI version has no getter for it (FMI 2.0)."""
+        indep = [v for v in self.md.modelVariables if v.causality == "independent"]
+        if self.version < 3 or not indep:
+            return None
+        fname, ctype, _ = self._access(indep[0], getting=True)
+        vr = (ctypes.c_uint * 1)(indep[0].valueReference)
+        buf = (ctype * 1)()
+        return self.call(fname, self.fmu.component, vr, 1, buf, *self._n_values(1)), buf[0]
+
     # ------------------------------------------------------------------ FMU state
     def get_state(self):
         st = ctypes.c_void_p()

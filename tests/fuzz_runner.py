@@ -38,7 +38,8 @@ failure too). The properties are the same for both versions; after every call it
   communication point further than ``COMM_TOL`` from the FMU's time is not accepted;
 - **doStep's outputs** (FMI 3.0): no early return, no event to handle, no request to
   terminate with OK, and ``lastSuccessfulTime`` the end of a step taken, inside a step
-  refused with Discard (``step_output_faults``);
+  refused with Discard (``step_output_faults``); the independent variable (FMI 3.0
+  reads it) is the FMU's time after every initialisation, step and restore;
 - **no silent refusal**: a call returning Discard, Error or Fatal has logged a message
   at Warning or above;
 - **the call sequence holds**: after terminate the outputs are as before and readable,
@@ -373,6 +374,10 @@ def run_case(case):
             return out
         for reason in check_energy(name, params, start, out):
             violations.append(f"{where(k, op)}: {what}: {reason}")
+        clock = inst.read_time()
+        if clock is not None and (clock[0] > WARNING or not abs(clock[1] - t) <= COMM_TOL):
+            violations.append(f"{where(k, op)}: after {what} the FMU's time (its independent variable) reads"
+                              f" {clock[1]!r} s ({STATUS[clock[0]]}), not {t!r} s")
         return out
 
     inst.instantiate()
@@ -424,10 +429,11 @@ def run_case(case):
                         violations.append(f"{where(k, op)}: after reset and the same initialisation the outputs"
                                           f" differ from the first: {'; '.join(_changed(before, init_out))}")
             continue
-        if not stepping and not (kind == "set_state" and failed) and not (kind == "step" and terminated):
+        if not (stepping or (kind == "set_state" and failed)
+                or (kind == "step" and terminated and "sine" not in op)):
             continue  # not initialised, terminated or in Error: a host would only reset or free
             #           (or, after Error, restore a state taken before); after terminate, a
-            #           doStep is tried, and must be refused
+            #           doStep is tried (not each of a sine's), and must be refused
         if kind == "terminate":
             _, out0 = inst.read_all()
             s = inst.terminate()
