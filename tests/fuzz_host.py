@@ -42,6 +42,10 @@ INT32_TYPES = ("Integer", "Int32")
 INT32_RANGE = (-2**31, 2**31 - 1)
 INT64_RANGE = (-2**63, 2**63 - 1)
 
+#: doStep's noSetFMUStatePriorToCurrentPoint: false, since a case may restore a state
+#: taken before the step (true would promise the FMU that it never does)
+NO_SET_STATE_PRIOR = False
+
 _LOG2 = {}        # FMI 2.0: instance name -> [(status, message)]
 _CALLBACKS2 = []  # FMI 2.0: the one callback structure of this process, alive to its end
 _EXTRACTED = {}   # path of the .fmu -> (unzip directory, model description)
@@ -285,7 +289,7 @@ class Fmi2Instance(Instance):
 
     def do_step(self, t, h):
         """(status, {}): FMI 2.0's doStep has no outputs."""
-        return self.call("fmi2DoStep", self.fmu.component, t, h, 1), {}
+        return self.call("fmi2DoStep", self.fmu.component, t, h, NO_SET_STATE_PRIOR), {}
 
     def free(self):
         self.fmu.fmi2FreeInstance(self.fmu.component)
@@ -335,8 +339,8 @@ class Fmi3Instance(Instance):
         earlyReturn, lastSuccessfulTime. Each starts as what the FMU must overwrite
         (True, True, True, NaN), so an output the FMU leaves unwritten shows."""
         event, terminate, early, last = fmi3Boolean(True), fmi3Boolean(True), fmi3Boolean(True), fmi3Float64(math.nan)
-        s = self.call("fmi3DoStep", self.fmu.component, t, h, True, ctypes.byref(event), ctypes.byref(terminate),
-                      ctypes.byref(early), ctypes.byref(last))
+        s = self.call("fmi3DoStep", self.fmu.component, t, h, NO_SET_STATE_PRIOR, ctypes.byref(event),
+                      ctypes.byref(terminate), ctypes.byref(early), ctypes.byref(last))
         return s, {"eventHandlingNeeded": bool(event.value), "terminateSimulation": bool(terminate.value),
                    "earlyReturn": bool(early.value), "lastSuccessfulTime": float(last.value)}
 
