@@ -49,8 +49,8 @@ from fmpy import read_model_description
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from fuzz_host import INT32_RANGE, INT64_RANGE, is_integer
-from fuzz_runner import TARGETS, Pool, fmu_path
+from fuzz_host import DISCARD, ERROR, INT32_RANGE, INT64_RANGE, OK, is_integer
+from fuzz_runner import TARGETS, Pool, fmu_path, step_output_faults
 
 PROFILE = os.environ.get("SPEHSA_FUZZ_PROFILE", "ci")
 if PROFILE == "fuzz":
@@ -228,6 +228,31 @@ def pool():
 
 def _target_id(target):
     return f"{target[0]}/{target[1]}"
+
+
+@pytest.mark.skipif("SPEHSA_FUZZ_FMUS" in os.environ, reason="SPEHSA_FUZZ_FMUS names the builds")
+def test_default_builds():
+    """By default both FMI versions are fuzzed: the four Python FMUs (FMI 2.0) and the
+    native FMI 3.0 build, each FMU through the calls of its model description's version."""
+    assert [t for t in TARGETS if t[0] == "fmus"] == [("fmus", n) for n in INPUTS]
+    assert {n for b, n in TARGETS if b == "fmus/native/fmi3"} == {"SpEhsa", "BatteryCircuit"}
+    for target in TARGETS:
+        assert _MD[target].fmiVersion == ("3.0" if target[0].endswith("fmi3") else "2.0"), target
+
+
+def test_step_output_faults():
+    """FMI 3.0's doStep outputs are judged as the runner's docstring says: the end of the
+    step after OK, inside the step after Discard, undefined after Error; FMI 2.0 has none."""
+    good = {"eventHandlingNeeded": False, "terminateSimulation": False, "earlyReturn": False,
+            "lastSuccessfulTime": 1.001}
+    assert step_output_faults(OK, good, 1.0, 1.001) == []
+    assert step_output_faults(OK, {}, 1.0, 1.001) == []                                    # FMI 2.0
+    assert step_output_faults(ERROR, dict(good, earlyReturn=True, lastSuccessfulTime=NAN), 1.0, 1.001) == []
+    assert step_output_faults(DISCARD, dict(good, lastSuccessfulTime=1.0), 1.0, 1.001) == []
+    for bad in ({"earlyReturn": True}, {"eventHandlingNeeded": True}, {"terminateSimulation": True},
+                {"lastSuccessfulTime": NAN}, {"lastSuccessfulTime": 1.0}):   # NaN: not written by the FMU
+        assert len(step_output_faults(OK, dict(good, **bad), 1.0, 1.001)) == 1, bad
+    assert len(step_output_faults(DISCARD, dict(good, lastSuccessfulTime=1.5), 1.0, 1.001)) == 1
 
 
 @pytest.mark.parametrize("target", TARGETS, ids=_target_id)
