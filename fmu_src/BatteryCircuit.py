@@ -79,12 +79,16 @@ VARIABLES = (
 
 
 _DIVERGED = "a diverging coupling"
+#: coupling: a kilovolt on the link and tens of kiloamperes are the loop with the bridge
+#: (i_in against v_bus) overshooting; a pack below 0 V or above 100 V, or charged or
+#: drained by half a pack beyond its table, is the load, the run's length or the
+#: parameters outgrowing the pack: a shorter step changes none of them
 ENVELOPE = (
-    Bound("v_bus", "V", 0.0, 1.0e3, f"a 12.8 V pack's DC link; a kilovolt is {_DIVERGED}"),
-    Bound("v_batt", "V", 0.0, 100.0, "a 12.8 V pack"),
-    Bound("soc", "1", -0.5, 1.5, "the OCV table extrapolated by half a pack beyond empty or full"),
-    Bound("i_batt", "A", -1.0e4, 1.0e4, "tens of kiloamperes are no battery circuit"),
-    Bound("i_dump", "A", -1.0e4, 1.0e4, "tens of kiloamperes are no battery circuit"),
+    Bound("v_bus", "V", 0.0, 1.0e3, f"a 12.8 V pack's DC link; a kilovolt is {_DIVERGED}", coupling=True),
+    Bound("v_batt", "V", 0.0, 100.0, "a 12.8 V pack", coupling=False),
+    Bound("soc", "1", -0.5, 1.5, "the OCV table extrapolated by half a pack beyond empty or full", coupling=False),
+    Bound("i_batt", "A", -1.0e4, 1.0e4, "tens of kiloamperes are no battery circuit", coupling=True),
+    Bound("i_dump", "A", -1.0e4, 1.0e4, "tens of kiloamperes are no battery circuit", coupling=True),
 )
 
 

@@ -130,18 +130,23 @@ VARIABLES = (
 INPUTS = tuple(v.name for v in VARIABLES if v.causality == "input")
 
 _SPEED = "no suspension moves at 100 m/s: a diverging coupling"
+#: coupling: strokes a metre past the stops, 100 m/s, 1000 g and meganewtons are what an
+#: overshooting host loop (F_shock against x_shock, v_shock) makes of the bounded inputs;
+#: a pitch of a radian is not: it builds up over the ride (a vehicle flipping, a road
+#: too rough for the model), and a shorter step would only reach it again
 ENVELOPE = (
     Bound("x_shock", "m", -1.0, lambda p: p["stroke_rear"] + 1.0,
-          "more than 1 m past an end stop: a diverging coupling", text="[-1, stroke_rear + 1] m"),
+          "more than 1 m past an end stop: a diverging coupling", text="[-1, stroke_rear + 1] m", coupling=True),
     Bound("x_fork", "m", -1.0, lambda p: p["fork_travel"] + 1.0,
-          "more than 1 m past a fork stop: a diverging coupling", text="[-1, fork_travel + 1] m"),
-    Bound("v_shock", "m/s", -100.0, 100.0, _SPEED),
-    Bound("v_fork", "m/s", -100.0, 100.0, _SPEED),
-    Bound("dz_body", "m/s", -100.0, 100.0, _SPEED),
-    Bound("pitch", "rad", -1.0, 1.0, "the pitch-plane geometry is linear in pitch; 57 degrees is a loop, not a ride"),
-    Bound("a_body", "m/s2", -1.0e4, 1.0e4, "1000 g: a diverging coupling"),
-    Bound("F_tyre_front", "N", -1.0e6, 1.0e6, _NO_FORCE),
-    Bound("F_tyre_rear", "N", -1.0e6, 1.0e6, _NO_FORCE),
+          "more than 1 m past a fork stop: a diverging coupling", text="[-1, fork_travel + 1] m", coupling=True),
+    Bound("v_shock", "m/s", -100.0, 100.0, _SPEED, coupling=True),
+    Bound("v_fork", "m/s", -100.0, 100.0, _SPEED, coupling=True),
+    Bound("dz_body", "m/s", -100.0, 100.0, _SPEED, coupling=True),
+    Bound("pitch", "rad", -1.0, 1.0, "the pitch-plane geometry is linear in pitch; 57 degrees is a loop, not a ride",
+          coupling=False),
+    Bound("a_body", "m/s2", -1.0e4, 1.0e4, "1000 g: a diverging coupling", coupling=True),
+    Bound("F_tyre_front", "N", -1.0e6, 1.0e6, _NO_FORCE, coupling=True),
+    Bound("F_tyre_rear", "N", -1.0e6, 1.0e6, _NO_FORCE, coupling=True),
 )
 
 

@@ -50,9 +50,11 @@ VARIABLES = (
 )
 
 
+#: coupling: none; the road has no input, so a road 100 m high is its parameters
+#: (class, waviness, length, speed), not the host's step
 ENVELOPE = (
-    Bound("z_front", "m", -100.0, 100.0, "no road of the modes moves a wheel 100 m"),
-    Bound("z_rear", "m", -100.0, 100.0, "no road of the modes moves a wheel 100 m"),
+    Bound("z_front", "m", -100.0, 100.0, "no road of the modes moves a wheel 100 m", coupling=False),
+    Bound("z_rear", "m", -100.0, 100.0, "no road of the modes moves a wheel 100 m", coupling=False),
 )
 
 

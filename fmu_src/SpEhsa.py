@@ -12,6 +12,7 @@ from fmu_src.fmi import state as fmu_state
 from fmu_src.fmi.envelope import Bound
 from fmu_src.fmi.getters import of_parameters, of_physics, physics_attr
 from fmu_src.fmi.slave import MAX_SUBSTEPS, TIME_RTOL, PhysicsSlave, Var
+from fmu_src.params_table import out_of_range, range_text
 from fmu_src.sp_ehsa import drivetrain, generator
 from fmu_src.sp_ehsa.absorber import Absorber
 from fmu_src.sp_ehsa.params import TABLE, cross_check
@@ -101,15 +102,18 @@ def _rim_limit(sign):
 
 
 _FORCE = "a motorcycle absorber carries kilonewtons; meganewtons are a diverging coupling"
+#: coupling: every bound is one a host loop overshooting leaves (the inputs are bounded,
+#: so only a step too long for the coupling through the belt makes meganewtons or a
+#: 100 m/s rim; x_end = x + v h leaves only by v h > 1 m, a step too long for v)
 ENVELOPE = (
-    Bound("F", "N", -F_MAX, F_MAX, _FORCE),
-    Bound("F_end", "N", -F_MAX, F_MAX, _FORCE),
-    Bound("F_mean", "N", -F_MAX, F_MAX, _FORCE),
+    Bound("F", "N", -F_MAX, F_MAX, _FORCE, coupling=True),
+    Bound("F_end", "N", -F_MAX, F_MAX, _FORCE, coupling=True),
+    Bound("F_mean", "N", -F_MAX, F_MAX, _FORCE, coupling=True),
     Bound("omega_gen", "rad/s", _rim_limit(-1.0), _rim_limit(1.0),
-          "the pulley rim at more than 100 m/s: a diverging coupling", text="[-100 G, 100 G] rad/s"),
+          "the pulley rim at more than 100 m/s: a diverging coupling", text="[-100 G, 100 G] rad/s", coupling=True),
     Bound("x_end", "m", -2.0 * X_PAST, lambda p: p["stroke"] + 2.0 * X_PAST,
           "the stroke at the end of the step's hold x + v h, 2 m past an end stop",
-          getter=lambda s: s.physics.x, text="[-2, stroke + 2] m"),
+          getter=lambda s: s.physics.x, text="[-2, stroke + 2] m", coupling=True),
 )
 
 
@@ -163,8 +167,10 @@ class SpEhsa(PhysicsSlave):
         E = a.E
         stored = a.stored_energy() - a.E_stored0
         loss = a.loss_energy()
-        if a.steps < 0 or a.stop_hits < 0:
-            return f"state steps = {a.steps!r} / stop_hits = {a.stop_hits!r} must be >= 0"
+        for name in ("steps", "stop_hits"):
+            if getattr(a, name) < 0:
+                return out_of_range(f"state {name}", repr(getattr(a, name)), "1", range_text(0, _INF),
+                                    "a count since start")
         return fmu_state.check_books(E, ("elec", "fric", "copper", "diode", "belt", "stop"),
                                      E["mech"] - E["elec"] - loss - stored,
                                      abs(E["mech"]) + E["elec"] + abs(loss) + abs(stored), 0.1)
@@ -205,14 +211,14 @@ class SpEhsa(PhysicsSlave):
                 return reason
         stroke = self.stroke if self.physics is None else self.physics.p["stroke"]
         if not -X_PAST <= self.x <= stroke + X_PAST:
-            return (f"input x = {self.x!r} m is more than {X_PAST:g} m past an end stop: must be in"
-                    f" [{-X_PAST:g}, stroke + {X_PAST:g}] = [{-X_PAST:g}, {stroke + X_PAST:g}] m"
-                    " (a diverging coupling?)")
+            return out_of_range("input x", repr(self.x), "m", range_text(-X_PAST, stroke + X_PAST),
+                                f"more than {X_PAST:g} m past an end stop: [{-X_PAST:g}, stroke + {X_PAST:g}] m;"
+                                " a diverging coupling?")
         if self.load_mode == 1 and not (0.0 < self.R_load <= R_LOAD_MAX):
-            return (f"input R_load = {self.R_load!r} Ohm must be in (0, {R_LOAD_MAX:g}] (load_mode 1;"
-                    f" {R_LOAD_MAX:g} Ohm is an open circuit)")
+            return out_of_range("input R_load", repr(self.R_load), "Ohm", range_text(0.0, R_LOAD_MAX, lo_open=True),
+                                f"load_mode 1; {R_LOAD_MAX:g} Ohm is an open circuit")
         if self.load_mode == 2 and not (0.0 <= self.v_bus <= V_BUS_MAX):
-            return f"input v_bus = {self.v_bus!r} V must be in [0, {V_BUS_MAX:g}] V (load_mode 2)"
+            return out_of_range("input v_bus", repr(self.v_bus), "V", range_text(0.0, V_BUS_MAX), "load_mode 2")
         return None
 
     def do_step(self, current_time, step_size):

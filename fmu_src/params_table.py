@@ -52,28 +52,43 @@ class Param:
         self.release = release
 
     def check(self, value):
-        """Return None if ``value`` is admissible, else a one-line reason."""
+        """Return None if ``value`` is admissible, else a one-line reason (``out_of_range``
+        for a value outside the range)."""
         if self.kind == "integer":
             if value != int(value):
                 return f"{self.name} = {value!r} must be an integer"
         elif not (isinstance(value, (int, float)) and math.isfinite(value)):
             return f"{self.name} = {value!r} is not a finite number"
-        unit = "" if self.unit == "1" else f" {self.unit}"
-        if (value < self.lo) or (self.lo_open and value == self.lo):
-            op = ">" if self.lo_open else ">="
-            return f"{self.name} = {value!r}{unit} is out of range: must be {op} {self.lo:g}"
-        if (value > self.hi) or (self.hi_open and value == self.hi):
-            op = "<" if self.hi_open else "<="
-            return f"{self.name} = {value!r}{unit} is out of range: must be {op} {self.hi:g}"
+        if (value < self.lo) or (self.lo_open and value == self.lo) \
+                or (value > self.hi) or (self.hi_open and value == self.hi):
+            return out_of_range(self.name, repr(value), self.unit, self.range_text())
         return None
 
     def range_text(self):
-        """Human-readable valid range, e.g. "(0, 1]"."""
-        lo = "-inf" if self.lo == -math.inf else f"{self.lo:g}"
-        hi = "inf" if self.hi == math.inf else f"{self.hi:g}"
-        left = "(" if (self.lo_open or self.lo == -math.inf) else "["
-        right = ")" if (self.hi_open or self.hi == math.inf) else "]"
-        return f"{left}{lo}, {hi}{right}"
+        """The valid range in interval notation (``range_text``), e.g. "(0, 1]"."""
+        return range_text(self.lo, self.hi, self.lo_open, self.hi_open)
+
+
+def range_text(lo, hi, lo_open=False, hi_open=False):
+    """An interval as every range refusal and table writes it: "[" / "]" for an end
+    that is allowed, "(" / ")" for an end that is not (an infinite end is never a
+    value, so always open: "(0, inf)"); the ends as ``%g`` writes them (the native
+    glue formats them with C's ``%g``, the same text)."""
+    left = "(" if (lo_open or lo == -math.inf) else "["
+    right = ")" if (hi_open or hi == math.inf) else "]"
+    return f"{left}{lo:g}, {hi:g}{right}"
+
+
+def out_of_range(name, value_text, unit, allowed, why=None):
+    """The one wording of a value refused for its range, by every FMU (parameters,
+    inputs, FMU-state content; native/src/instance.c ``outOfRange`` writes the same):
+    "NAME = VALUE UNIT is out of range RANGE (WHY)". ``value_text``: the value as the
+    slave writes numbers (``repr``); ``unit`` "1" (dimensionless) is left out;
+    ``allowed``: the whole allowed range, ``range_text`` or a text naming it (e.g.
+    "[-1, 1.04] m"); ``why``: an optional reason for the range."""
+    unit_text = "" if unit == "1" else f" {unit}"
+    because = f" ({why})" if why else ""
+    return f"{name} = {value_text}{unit_text} is out of range {allowed}{because}"
 
 
 def check_all(table, values):

@@ -155,9 +155,9 @@ def tables(model):
         lo = "NAN" if callable(b.lo) else _c_double(b.lo)
         hi = "NAN" if callable(b.hi) else _c_double(b.hi)
         c.append(f'    {{"{b.name}", "{b.unit}", {vr.get(b.name, -1) if not custom else -1}, {lo}, {hi},'
-                 f" {_c_string(b.reason)}, {int(custom)}}},")
+                 f" {_c_string(b.reason)}, {int(custom)}, {int(b.coupling)}}},")
     if not envelope:
-        c.append('    {"", "", -1, 0.0, 0.0, "", 0},')
+        c.append('    {"", "", -1, 0.0, 0.0, "", 0, 0},')
     c += ["};", "", "const size_t modelEnvelopeCount = N_ENVELOPE;", ""]
     return "\n".join(h), "\n".join(c)
 

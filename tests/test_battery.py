@@ -371,14 +371,14 @@ def test_fmu_matches_the_physics_bit_for_bit():
 
 
 @pytest.mark.parametrize("bad, words", [
-    ({"C_bus": -0.1}, ("C_bus", "-0.1")),
-    ({"C_bus": 0.0}, ("C_bus", ">= 0.001")),
-    ({"soc0": 1.2}, ("soc0", "1.2")),
-    ({"soc0": -0.01}, ("soc0", "-0.01")),
+    ({"C_bus": -0.1}, ("parameters refused: C_bus = -0.1 F is out of range [0.001, 100]",)),
+    ({"C_bus": 0.0}, ("parameters refused: C_bus = 0.0 F is out of range [0.001, 100]",)),
+    ({"soc0": 1.2}, ("parameters refused: soc0 = 1.2 is out of range [0, 1]",)),
+    ({"soc0": -0.01}, ("parameters refused: soc0 = -0.01 is out of range [0, 1]",)),
     ({"Q_nom": float("nan")}, ("Q_nom", "not a finite number")),
     ({"V_rec": 14.5}, ("V_rec", "V_max")),
     ({"R_slope": 0.5}, ("R_slope", "R_dump")),
-    ({"dump_latch": 2}, ("dump_latch",)),
+    ({"dump_latch": 2}, ("parameters refused: dump_latch = 2 is out of range [0, 1]",)),
 ])
 def test_bad_parameters_are_refused_with_a_message(bad, words):
     with pytest.raises(FmiError) as e:
@@ -390,7 +390,7 @@ def test_bad_parameters_are_refused_with_a_message(bad, words):
 @pytest.mark.parametrize("value, words", [
     (float("nan"), ("i_in", "nan", "not finite")),
     (float("inf"), ("i_in", "inf")),
-    (-1.0, ("i_in", "-1.0", ">= 0")),
+    (-1.0, ("input i_in = -1.0 A is out of range [0, 1000] (a bridge cannot draw current",)),
 ])
 def test_bad_input_is_refused_with_a_message(value, words):
     s = Slave(FMU, "badin")

@@ -435,43 +435,110 @@ def _get_real(vr):
     return act
 
 
+def refusal(text):
+    """The pattern a refusal's message must match in full: ``text`` literally, each
+    ``{V}`` a number the physics computes (a value outside an envelope)."""
+    return "^" + r"\S+".join(re.escape(part) for part in text.split("{V}")) + "$"
+
+
+_STEP = "doStep at t = 0.0 s refused: "
+_ENVELOPE_STEP = "doStep at t = 0.0 s over h = 0.001 s refused: "
+_PUT_BACK = "; the state is left as it was before the step"
+_SHORTEN = " (a diverging coupling: shorten the step)"
+_I_IN = " (a bridge cannot draw current from the DC link; a kiloampere is a diverging coupling)"
+_NOT_THE_TIME = "s (tolerance 1e-09 of max(|t|, h)): steps must follow each other; go back with setFMUstate or reset"
+
+#: scenario -> (the calls, the Python FMU's message: what was refused and why, word
+#: for word; the native FMUs must log the same)
 REFUSALS = {
-    "parameters out of range": _init_with(C_bus=0.0, soc0=1.5, h_int=float("nan"), Q_nom=-2.0),
-    "cross checks": _init_with(V_rec=14.5, R_slope=0.3, R_dump=0.25),
-    "range before the cross checks": _init_with(V_rec=14.5, dump_latch=2),
-    "start value": _init_with(i_in=-1.0),
-    "input NaN": _step_with([(0.0, 1e-3, {"i_in": 1.0}), (1e-3, 1e-3, {"i_in": float("nan")})]),
-    "input above 1 kA": _step_with([(0.0, 1e-3, {"i_in": 1000.5})]),
-    "step size 0": _step_with([(0.0, 0.0, {})]),
-    "step size -1 ms": _step_with([(0.0, -1e-3, {})]),
-    "step size inf": _step_with([(0.0, float("inf"), {})]),
-    "communication point skips": _step_with([(0.0, 1e-3, {}), (2e-3, 1e-3, {})]),
-    "communication point goes back": _step_with([(0.0, 1e-3, {}), (1e-3, 1e-3, {}), (1e-3 - 1e-4, 1e-3, {})]),
-    "too many substeps": _step_with([(0.0, 100_001 * 5e-4, {})]),
+    "parameters out of range": (
+        _init_with(C_bus=0.0, soc0=1.5, h_int=float("nan"), Q_nom=-2.0),
+        "parameters refused: C_bus = 0.0 F is out of range [0.001, 100]; Q_nom = -2.0 A.h is out of range"
+        " [0.0001, 10000]; soc0 = 1.5 is out of range [0, 1]; h_int = nan is not a finite number"),
+    "cross checks": (
+        _init_with(V_rec=14.5, R_slope=0.3, R_dump=0.25),
+        "parameters refused: V_rec = 14.5 V must be below V_max = 14.4 V (the charge controller needs"
+        " hysteresis); R_slope = 0.3 Ohm must be below R_dump = 0.25 Ohm (the chopper's law must reach full duty)"),
+    "range before the cross checks": (
+        _init_with(V_rec=14.5, dump_latch=2), "parameters refused: dump_latch = 2 is out of range [0, 1]"),
+    "start value": (
+        _init_with(i_in=-1.0), "start values refused: input i_in = -1.0 A is out of range [0, 1000]" + _I_IN),
+    "input NaN": (
+        _step_with([(0.0, 1e-3, {"i_in": 1.0}), (1e-3, 1e-3, {"i_in": float("nan")})]),
+        "doStep at t = 0.001 s refused: input i_in = nan A is not finite"),
+    "input above 1 kA": (
+        _step_with([(0.0, 1e-3, {"i_in": 1000.5})]), _STEP + "input i_in = 1000.5 A is out of range [0, 1000]" + _I_IN),
+    "step size 0": (
+        _step_with([(0.0, 0.0, {})]), _STEP + "communication step size = 0.0 s refused: must be finite and > 0"),
+    "step size -1 ms": (
+        _step_with([(0.0, -1e-3, {})]), _STEP + "communication step size = -0.001 s refused: must be finite and > 0"),
+    "step size inf": (
+        _step_with([(0.0, float("inf"), {})]), _STEP + "communication step size = inf s refused: must be finite and > 0"),
+    "communication point skips": (
+        _step_with([(0.0, 1e-3, {}), (2e-3, 1e-3, {})]),
+        "doStep at t = 0.002 s refused: communication point 0.002 s is not the FMU's time 0.001 " + _NOT_THE_TIME),
+    "communication point goes back": (
+        _step_with([(0.0, 1e-3, {}), (1e-3, 1e-3, {}), (1e-3 - 1e-4, 1e-3, {})]),
+        "doStep at t = 0.0009 s refused: communication point 0.0009 s is not the FMU's time 0.002 " + _NOT_THE_TIME),
+    "too many substeps": (
+        _step_with([(0.0, 100_001 * 5e-4, {})]),
+        _STEP + "communication step 50.0005 s needs 1e+05 internal substeps of 0.0005 s (h_int), more than 100000:"
+        " shorten the step"),
     # a full battery (charge path open) and a dump of 100 Ohm (the smallest C_bus, the
     # largest R_slope the table allows): 1 kA charges 1 mF past 1 kV within the step
-    "state leaves its envelope": _step_with([(0.0, 1e-3, {"i_in": 1000.0})], soc0=1.0, C_bus=1e-3,
-                                            R_slope=99.0, R_dump=100.0),
-    "doStep before initialisation": lambda h: h.step(0.0, 1e-3),
-    "an output set": _after_init(lambda h: h.set(v_bus=1.0)),
-    "a calculated parameter set": _after_init(lambda h: h.set(tau_bus=1.0)),
-    "a parameter after initialisation": _after_init(lambda h: h.set(C_bus=0.2)),
-    "unknown value reference": _after_init(_get_real(10_000)),
-    "an Integer read as Real": _after_init(_get_real(40)),
+    "state leaves its envelope": (
+        _step_with([(0.0, 1e-3, {"i_in": 1000.0})], soc0=1.0, C_bus=1e-3, R_slope=99.0, R_dump=100.0),
+        _ENVELOPE_STEP + "v_bus = {V} V left its envelope [0, 1000] V (a 12.8 V pack's DC link; a kilovolt is a"
+        " diverging coupling)" + _PUT_BACK + _SHORTEN),
+    "doStep before initialisation": (
+        lambda h: h.step(0.0, 1e-3), _STEP + "doStep called before a successful exitInitializationMode"),
+    "an output set": (_after_init(lambda h: h.set(v_bus=1.0)), "v_bus is an output and cannot be set"),
+    "a calculated parameter set": (
+        _after_init(lambda h: h.set(tau_bus=1.0)), "tau_bus is an calculatedParameter and cannot be set"),
+    "a parameter after initialisation": (
+        _after_init(lambda h: h.set(C_bus=0.2)),
+        "parameter C_bus cannot be set after initialisation (value 0.2 refused): set it before"
+        " exitInitializationMode, or reset"),
+    "unknown value reference": (
+        _after_init(_get_real(10_000)), "value reference 10000 is not a Real variable of BatteryCircuit"),
+    "an Integer read as Real": (
+        _after_init(_get_real(40)), "value reference 40 is not a Real variable of BatteryCircuit"),
 }
 
 
 SPEHSA_REFUSALS = {
-    "cross check K_i < K_gen": _init_with(K_i=0.01, K_gen=0.02),
-    "parameter out of range": _init_with(stroke=0.0, L_i=0.0),
-    "x NaN": _step_with([(0.0, 1e-3, {"x": float("nan")})]),
-    "x 1 m past the end stop": _step_with([(0.0, 1e-3, {"x": 1.5})]),
-    "v above 100 m/s": _step_with([(0.0, 1e-3, {"v": 150.0})]),
-    "R_load 0 in load_mode 1": _step_with([(0.0, 1e-3, {"R_load": 0.0})], load_mode=1),
-    "v_bus 2 kV in load_mode 2": _step_with([(0.0, 1e-3, {"v_bus": 2000.0})], load_mode=2),
-    "too many substeps": _step_with([(0.0, 100_001 * 1e-3, {})]),
+    "cross check K_i < K_gen": (
+        _init_with(K_i=0.01, K_gen=0.02),
+        "parameters refused: K_i = 0.01 N.m/A is below K_gen = 0.02 V.s/rad: the machine would create energy"),
+    "parameter out of range": (
+        _init_with(stroke=0.0, L_i=0.0),
+        "parameters refused: L_i = 0.0 H is out of range [1e-05, 1]; stroke = 0.0 m is out of range [0.001, 1]"),
+    "x NaN": (_step_with([(0.0, 1e-3, {"x": float("nan")})]), _STEP + "input x = nan m is not finite"),
+    "x 1 m past the end stop": (
+        _step_with([(0.0, 1e-3, {"x": 1.5})]),
+        _STEP + "input x = 1.5 m is out of range [-1, 1.04] (more than 1 m past an end stop: [-1, stroke + 1] m;"
+        " a diverging coupling?)"),
+    "x past the declared range": (
+        _step_with([(0.0, 1e-3, {"x": 2.5})]),
+        _STEP + "input x = 2.5 m is out of range [-1, 2] (at most 1 m past the end stops, and stroke <= 1 m)"),
+    "v above 100 m/s": (
+        _step_with([(0.0, 1e-3, {"v": 150.0})]),
+        _STEP + "input v = 150.0 m/s is out of range [-100, 100] (no suspension moves at 100 m/s)"),
+    "R_load 0 in load_mode 1": (
+        _step_with([(0.0, 1e-3, {"R_load": 0.0})], load_mode=1),
+        _STEP + "input R_load = 0.0 Ohm is out of range (0, 1e+09] (load_mode 1; 1e+09 Ohm is an open circuit)"),
+    "v_bus 2 kV in load_mode 2": (
+        _step_with([(0.0, 1e-3, {"v_bus": 2000.0})], load_mode=2),
+        _STEP + "input v_bus = 2000.0 V is out of range [0, 1000] (load_mode 2)"),
+    "too many substeps": (
+        _step_with([(0.0, 100_001 * 1e-3, {})]),
+        _STEP + "communication step 100.001 s needs 1e+05 internal substeps of 0.001 s (h_max), more than 100000:"
+        " shorten the step"),
     # a bump rubber of 1e9 N/m half a metre deep: 5e8 N, outside +-1e6 N
-    "force leaves its envelope": _step_with([(0.0, 1e-3, {"x": 0.54, "v": 0.0})], k_stop=1e9),
+    "force leaves its envelope": (
+        _step_with([(0.0, 1e-3, {"x": 0.54, "v": 0.0})], k_stop=1e9),
+        _ENVELOPE_STEP + "F = {V} N left its envelope [-1e+06, 1e+06] N (a motorcycle absorber carries kilonewtons;"
+        " meganewtons are a diverging coupling)" + _PUT_BACK + _SHORTEN),
 }
 
 
@@ -479,7 +546,7 @@ def _refusal_log(path, fmi, scenario, logging_on, model="BatteryCircuit"):
     h = Host(model, fmi, logging_on=logging_on, path=path)
     status = None
     try:
-        (REFUSALS if model == "BatteryCircuit" else SPEHSA_REFUSALS)[scenario](h)
+        (REFUSALS if model == "BatteryCircuit" else SPEHSA_REFUSALS)[scenario][0](h)
     except FMICallException as e:
         status = e.status
     errors = h.messages(3)
@@ -493,9 +560,11 @@ def test_refusals_are_errors_worded_as_the_python_fmus(scenario):
     """The native FMU refuses with fmi2Error / fmi3Error (the Python FMU, bound by
     pythonfmu 0.7.0: Discard from doStep, Fatal elsewhere) and logs the Python FMU's
     message word for word (values as Python's repr writes them), with logging off; the
-    instance stays usable (read after the refusal, freed)."""
+    instance stays usable (read after the refusal, freed). The message is the scenario's
+    own (REFUSALS): a refusal for another reason, or of another variable, fails."""
     py_status, py_errors, _ = _refusal_log(FMUS / "BatteryCircuit.fmu", 2, scenario, True)
-    assert py_status in (2, 4) and len(py_errors) == 1, (py_status, py_errors)
+    assert py_status == (2 if py_errors[0].startswith("doStep") else 4) and len(py_errors) == 1, py_errors
+    assert re.match(refusal(REFUSALS[scenario][1]), py_errors[0]), py_errors[0]
     for fmi in (2, 3):
         status, errors, _ = _refusal_log(None, fmi, scenario, False)
         assert status == 3, (fmi, status)
@@ -504,9 +573,11 @@ def test_refusals_are_errors_worded_as_the_python_fmus(scenario):
 
 @pytest.mark.parametrize("scenario", list(SPEHSA_REFUSALS))
 def test_spehsa_refusals_are_errors_worded_as_the_python_fmus(scenario):
-    """As for BatteryCircuit: Error, the Python FMU's message word for word, logging off."""
+    """As for BatteryCircuit: Error, the Python FMU's message word for word, logging off,
+    and that message the scenario's own (SPEHSA_REFUSALS)."""
     py_status, py_errors, _ = _refusal_log(FMUS / "SpEhsa.fmu", 2, scenario, True, "SpEhsa")
-    assert py_status in (2, 4) and len(py_errors) == 1, (py_status, py_errors)
+    assert py_status == (2 if py_errors[0].startswith("doStep") else 4) and len(py_errors) == 1, py_errors
+    assert re.match(refusal(SPEHSA_REFUSALS[scenario][1]), py_errors[0]), py_errors[0]
     for fmi in (2, 3):
         status, errors, _ = _refusal_log(None, fmi, scenario, False, "SpEhsa")
         assert status == 3, (fmi, status)
@@ -628,7 +699,7 @@ def test_a_refused_integer_set_changes_nothing():
             vr = h.vr["dump_latch"]
             with pytest.raises(FMICallException):
                 h.fmu.setInt64([vr, vr], [0, 2 ** 40])
-            assert h.messages() == [f"dump_latch = {2 ** 40} is out of range: must be an Int32"]
+            assert h.messages() == [f"dump_latch = {2 ** 40} is out of range [-2147483648, 2147483647] (an Int32)"]
             assert h.get("dump_latch") == py_latch
         h.free()
 
@@ -730,13 +801,14 @@ def test_a_state_blob_without_guid_is_refused(model, fmi):
 
 #: per model: a step the physics takes and the envelope check then refuses (so the
 #: physics has filled its update cache on the way): the init, the inputs of good steps,
-#: the inputs and the length of the refused one
+#: the inputs and the length of the refused one, the start of the reason it is refused for
 REFUSED_BY_ENVELOPE = {
     # a 5e-324 s step: F = nan, refused by the envelope (found by the fuzzing)
-    "SpEhsa": (dict(), {"x": 0.02, "v": 0.05}, {"x": 0.02, "v": 0.5}, 5e-324),
+    "SpEhsa": (dict(), {"x": 0.02, "v": 0.05}, {"x": 0.02, "v": 0.5}, 5e-324,
+               "refused: F = nan N left its envelope [-1e+06, 1e+06] N"),
     # 1 kA into a full battery through a 100 Ohm dump: 1 kV on 1 mF within the step
     "BatteryCircuit": (dict(soc0=1.0, C_bus=1e-3, R_slope=99.0, R_dump=100.0), {"i_in": 0.5},
-                       {"i_in": 1000.0}, 1e-3),
+                       {"i_in": 1000.0}, 1e-3, "refused: v_bus = "),
 }
 
 
@@ -754,7 +826,7 @@ def test_a_refused_step_leaves_the_serialized_state_bit_exact(model, fmi):
     bit for bit as it was (the update cache it filled is scratch, zero in a blob), and
     a blob read back into another instance and written again is the same bytes; that
     instance then steps as the first."""
-    init, good, bad, h_bad = REFUSED_BY_ENVELOPE[model]
+    init, good, bad, h_bad, why = REFUSED_BY_ENVELOPE[model]
     a = Host(model, fmi, name="a")
     a.init(**init)
     _good_steps(a, good, 0, 1, model)
@@ -763,7 +835,7 @@ def test_a_refused_step_leaves_the_serialized_state_bit_exact(model, fmi):
     a.set(**bad)
     with pytest.raises(FMICallException) as e:
         a.step(1e-3, h_bad)
-    assert _status(e) == 3 and "left its envelope" in a.messages()[-1], a.messages()
+    assert _status(e) == 3 and why in a.messages()[-1] and "left its envelope [" in a.messages()[-1], a.messages()
     assert a.get_many(STATE_RUNS[model]["outs"]) == outs
     a.set(**good)                       # the inputs of the blob's instance again
     assert _blob(a) == before

@@ -105,14 +105,16 @@ def test_refused_parameter_then_free_200_instances():
     assert_clean(rc, out, err)
     assert "refused 20" in out
     # FMPy's default logger prints what the FMU logged: the reason, once per refusal
-    assert out.count("[ERROR] parameters refused: stroke = 0.0 m is out of range: must be >= 0.001") == 20
+    assert out.count("[ERROR] parameters refused: stroke = 0.0 m is out of range [0.001, 1]\n") == 20
 
 
 def test_bad_state_blobs_are_refused_and_the_host_survives():
     """A truncated blob (aborted 3 of 10 runs before), bytes that are no JSON, a
     SpEhsa blob given to BatteryCircuit, valid JSON with stroke = -1 or NaN content, a
-    state outside the envelope, every physics number -1 (negative losses): each setFMUstate is fmi2Fatal with the reason logged, the instance is
-    unchanged (it steps on exactly as an untouched twin) and frees cleanly."""
+    state outside the envelope, every physics number -1 (negative losses), a negative
+    count: each setFMUstate is fmi2Fatal with its own reason logged (checked case by
+    case: a refusal for another reason fails), the instance is unchanged (it steps on
+    exactly as an untouched twin) and frees cleanly."""
     rc, out, err = run_child("""
         import json
         d, md, vr, types = open_fmu("SpEhsa")
@@ -128,25 +130,27 @@ def test_bad_state_blobs_are_refused_and_the_host_survives():
             for f in (a, twin):
                 f.setReal([vr["x"], vr["v"]], [0.02, 0.05]); f.doStep(0.0, 1e-3)
             blob = bytes(a.serializeFMUstate(a.getFMUstate()))
-            state = json.loads(blob)
-            bad = [blob[: len(blob) // 2], b"\\xff\\xfe not json", b"[1, 2]"]
-            for name, value in (("stroke", -1.0), ("stroke", float("nan"))):
-                s2 = json.loads(blob); s2["vars"][name] = value; bad.append(json.dumps(s2).encode())
-            s3 = json.loads(blob); s3["physics"]["u"] = float("nan"); bad.append(json.dumps(s3).encode())
-            s4 = json.loads(blob); s4["physics"]["x"] = 5.0; bad.append(json.dumps(s4).encode())
-            s5 = json.loads(blob); s5["model"] = "BatteryCircuit"; bad.append(json.dumps(s5).encode())
-            s7 = json.loads(blob); del s7["guid"]; bad.append(json.dumps(s7).encode())
+            bad = {"truncated": blob[: len(blob) // 2], "no json": b"\\xff\\xfe not json", "a list": b"[1, 2]"}
+            for label, name, value in (("stroke -1", "stroke", -1.0), ("stroke nan", "stroke", float("nan"))):
+                s2 = json.loads(blob); s2["vars"][name] = value; bad[label] = json.dumps(s2).encode()
+            s3 = json.loads(blob); s3["physics"]["u"] = float("nan"); bad["u nan"] = json.dumps(s3).encode()
+            s4 = json.loads(blob); s4["physics"]["x"] = 5.0; bad["x 5"] = json.dumps(s4).encode()
+            s5 = json.loads(blob); s5["model"] = "BatteryCircuit"; bad["model"] = json.dumps(s5).encode()
+            s7 = json.loads(blob); del s7["guid"]; bad["no guid"] = json.dumps(s7).encode()
             s6 = json.loads(blob)        # every physics number -1: books no run can reach
             s6["physics"] = {k: (-1.0 if isinstance(v, float) else
                                  {e: -1.0 for e in v} if isinstance(v, dict) else v)
                              for k, v in s6["physics"].items()}
-            bad.append(json.dumps(s6).encode())
-            for b in bad:
+            bad["all -1"] = json.dumps(s6).encode()
+            s8 = json.loads(blob); s8["physics"]["stop_hits"] = -3; bad["stop_hits -3"] = json.dumps(s8).encode()
+            for label, b in bad.items():
+                print("CASE", label, flush=True)      # FMPy's logger prints the refusal after it
                 st = a.deSerializeFMUstate(b)            # never fails: bytes are only read
                 assert status_of(a.setFMUstate, st) == 4
                 a.freeFMUstate(st)
             # the foreign blob in the other FMU
             bc = started(db, mdb, 100 + rep)
+            print("CASE foreign", flush=True)
             st = bc.deSerializeFMUstate(blob)
             assert status_of(bc.setFMUstate, st) == 4
             bc.freeFMUstate(st)
@@ -164,11 +168,35 @@ def test_bad_state_blobs_are_refused_and_the_host_survives():
     """)
     assert_clean(rc, out, err)
     assert "survived" in out
-    for needle in ("is not a valid FMU state", "stroke = -1.0 m is out of range", "stroke = nan",
-                   "state u = nan is not finite", "belongs to model 'BatteryCircuit', not SpEhsa",
-                   "belongs to model 'SpEhsa', not BatteryCircuit", "x_end = 5.0 m left its envelope",
-                   "state E_elec = -1.0 J is negative", "the FMU state carries no guid"):
-        assert needle in out, needle
+    # each blob refused for its own reason: the first log line after its marker, every time
+    refusal = "[ERROR] setFMUstate refused: "
+    expected = {
+        "truncated": "the state blob (", "no json": "the state blob (11 bytes) is not a valid FMU state: ",
+        "a list": "the state blob is a JSON list, not an FMU state; the instance is unchanged",
+        "stroke -1": "parameter stroke = -1.0 m is out of range [0.001, 1]; the instance is unchanged",
+        "stroke nan": "parameter stroke = nan is not a finite number; the instance is unchanged",
+        "u nan": "state u = nan is not finite; the instance is unchanged",
+        "x 5": "its physics state is outside the envelope: x_end = 5.0 m left its envelope [-2, 2.04] m (the stroke"
+               " at the end of the step's hold x + v h, 2 m past an end stop); the instance is unchanged",
+        "model": "the FMU state belongs to model 'BatteryCircuit', not SpEhsa; the instance is unchanged",
+        "no guid": "the FMU state carries no guid: it was not saved by this build of SpEhsa; the instance is"
+                   " unchanged",
+        "all -1": "state E_elec = -1.0 J is out of range [0, inf) (it only ever grows from 0); the instance is"
+                  " unchanged",
+        "stop_hits -3": "state stop_hits = -3 is out of range [0, inf) (a count since start); the instance is"
+                        " unchanged",
+        "foreign": "the FMU state belongs to model 'SpEhsa', not BatteryCircuit; the instance is unchanged",
+    }
+    sections = out.split("CASE ")[1:]
+    seen = {}
+    for section in sections:
+        label, _, rest = section.partition("\n")
+        seen[label] = seen.get(label, 0) + 1
+        first = rest.splitlines()[0] if rest else ""
+        assert first.startswith(refusal + expected[label]), (label, first)
+        if label == "truncated":
+            assert "bytes) is not a valid FMU state: " in first, first
+    assert seen == dict.fromkeys(expected, 10), seen
 
 
 def test_a_refused_set_changes_nothing_and_a_nan_start_time_is_refused():
@@ -233,8 +261,10 @@ def test_huge_inputs_and_reads_after_refusals_never_crash():
     """)
     assert_clean(rc, out, err)
     assert "survived" in out
-    assert "input x = 1e+300 m is out of range: must be >= -1 and <= 2" in out
-    assert "input v = 1e+300 m/s is out of range: must be >= -100 and <= 100" in out
+    assert "refused: input x = 1e+300 m is out of range [-1, 2] (at most 1 m past the end stops" in out
+    assert "refused: input x = -1e+300 m is out of range [-1, 2] (at most 1 m past the end stops" in out
+    assert "refused: input v = 1e+300 m/s is out of range [-100, 100] (no suspension moves at 100 m/s)" in out
+    assert "refused: input v = -1e+300 m/s is out of range [-100, 100] (no suspension moves at 100 m/s)" in out
     assert "value reference 10000 is not a Real variable" in out
     assert "F is an output and cannot be set" in out
 
@@ -319,19 +349,22 @@ def test_a_diverging_coupled_system_fails_instead_of_printing_1e30():
 
 
 #: per FMU: parameters (in range), warm-up inputs, the inputs that drive the state out of
-#: its envelope, the step, and the envelope variable that trips (with its range as the
-#: message writes it): a 1 m stroke jump at 100 m/s over 20 ms (SpEhsa: 1.3 MN); 1 kA into
-#: a 1 mF link whose dump path takes 10 A (BatteryCircuit); a class H road of waviness 4
-#: fading in at 100 km/h... 360 km/h (RoadProfile: 100 m within 0.3 s); a meganewton on
-#: the shock (Motorcycle4Dof)
+#: its envelope, the step, the envelope variable that trips (with its range as the
+#: message writes it), and whether the refusal advises a shorter step (the bound's
+#: ``coupling``): a 1 m stroke jump at 100 m/s over 20 ms (SpEhsa: 1.3 MN); 1 kA into a
+#: 1 mF link whose dump path takes 10 A (BatteryCircuit); a class H road of waviness 4
+#: fading in at 100 km/h... 360 km/h (RoadProfile: 100 m within 0.3 s, the road's own
+#: parameters: no advice); a meganewton on the shock (Motorcycle4Dof)
 ENVELOPE_CASES = {
-    "SpEhsa": ({}, {"x": 0.02, "v": 0.05}, {"x": 1.04, "v": 100.0}, 0.02, "F", "N", (-1e6, 1e6)),
+    "SpEhsa": ({}, {"x": 0.02, "v": 0.05}, {"x": 1.04, "v": 100.0}, 0.02, "F", "N", (-1e6, 1e6), True),
     "BatteryCircuit": ({"R_dump": 1000.0, "R_slope": 100.0, "C_bus": 1e-3}, {"i_in": 5.0}, {"i_in": 1000.0},
-                       1e-3, "v_bus", "V", (0.0, 1000.0)),
+                       1e-3, "v_bus", "V", (0.0, 1000.0), True),
     "RoadProfile": ({"road_class": 8, "waviness": 4.0, "n_min": 1e-4, "n_max": 0.01, "length": 2e4, "dx": 1.0,
-                     "ramp": 100.0, "speed": 360.0}, {}, {}, 1e-3, "z_front", "m", (-100.0, 100.0)),
-    "Motorcycle4Dof": ({}, {"F_shock": 100.0}, {"F_shock": 1e6}, 1e-3, "v_shock", "m/s", (-100.0, 100.0)),
+                     "ramp": 100.0, "speed": 360.0}, {}, {}, 1e-3, "z_front", "m", (-100.0, 100.0), False),
+    "Motorcycle4Dof": ({}, {"F_shock": 100.0}, {"F_shock": 1e6}, 1e-3, "v_shock", "m/s", (-100.0, 100.0), True),
 }
+PUT_BACK = "; the state is left as it was before the step"
+SHORTEN = " (a diverging coupling: shorten the step)"
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -342,7 +375,7 @@ def test_a_state_leaving_its_envelope_is_refused_by_each_fmu(name):
     output and the serialized FMU state are bit for bit as after the last accepted step
     (the state is put back, the time does not advance: the same step is refused again);
     freeInstance then returns and the process exits cleanly."""
-    params, warm, force, h, var, unit, (lo, hi) = ENVELOPE_CASES[name]
+    params, warm, force, h, var, unit, (lo, hi), advice = ENVELOPE_CASES[name]
     rc, out, err = run_child(f"""
         import json
         d, md, vr, types = open_fmu({name!r})
@@ -390,7 +423,43 @@ def test_a_state_leaving_its_envelope_is_refused_by_each_fmu(name):
     assert (m.group(1), m.group(3), m.group(6)) == (var, unit, unit), lines[0]
     assert (float(m.group(4)), float(m.group(5))) == (lo, hi), lines[0]
     assert not lo <= float(m.group(2)) <= hi, lines[0]
-    assert "[ERROR]" in lines[0] and "the state is left as it was before the step" in lines[0]
+    assert "[ERROR]" in lines[0] and lines[0].endswith(PUT_BACK + (SHORTEN if advice else "")), lines[0]
+
+
+def test_a_shorter_step_is_advised_only_where_a_diverging_coupling_leaves_the_envelope():
+    """Motorcycle4Dof climbing a 1.3 m ramp under the front wheel at 0.5 m/s (1 ms steps,
+    the chord rate sent): the pitch passes 1 rad after 2.6 s with every speed below 1 m/s
+    -- the vehicle tipping over, a road the model is not for, which no shorter step
+    changes -- and the refusal names pitch without advising one. A meganewton on the
+    shock sends v_shock past 100 m/s within a step: that refusal advises a shorter step.
+    Each refusal is LeftEnvelope (the harness's parse of the message) for its variable."""
+    from harness.fmi_host import LeftEnvelope
+
+    fmu = FMUS / "Motorcycle4Dof.fmu"
+    s = Slave(fmu, "ramp")
+    try:
+        rate, h = 0.5, 1e-3
+        with pytest.raises(LeftEnvelope) as e:
+            for k in range(4000):
+                s.set({"z_road_front": rate * k * h, "dz_road_front": rate})
+                s.step(h)
+        assert e.value.variable == "pitch" and e.value.value < -1.0 and 2.5 < e.value.t < 2.7, e.value
+        assert e.value.reason.startswith("pitch = ") and "left its envelope [-1, 1] rad" in e.value.reason
+        assert str(e.value).endswith(PUT_BACK), str(e.value)
+        assert SHORTEN not in str(e.value) and abs(s.get("v_shock")) < 1.0 and abs(s.get("dz_body")) < 1.0
+    finally:
+        s.free()
+    s = Slave(fmu, "kick")
+    try:
+        s.step(h)
+        s.set({"F_shock": 1e6})
+        with pytest.raises(LeftEnvelope) as e:
+            for k in range(100):
+                s.step(h)
+        assert e.value.variable == "v_shock" and abs(e.value.value) > 100.0, e.value
+        assert str(e.value).endswith(PUT_BACK + SHORTEN), str(e.value)
+    finally:
+        s.free()
 
 
 LONG_STEP_CHILD = """

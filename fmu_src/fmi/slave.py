@@ -45,8 +45,9 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Integer, Real
 
 from . import state as fmu_state
+from ..params_table import out_of_range, range_text
 from .binary_exit import release_at_exit
-from .envelope import violation
+from .envelope import COUPLING_ADVICE, violation
 from .references import declaration_order
 from .refusal import Refused, refuse
 
@@ -102,9 +103,8 @@ class Var:
         if not (isinstance(value, (int, float)) and math.isfinite(value)):
             return f"input {self.name} = {value!r} {self.unit} is not finite"
         if not self.lo <= value <= self.hi:
-            why = f" ({self.reason})" if self.reason else ""
-            return (f"input {self.name} = {value!r} {self.unit} is out of range: must be >= {self.lo:g}"
-                    f" and <= {self.hi:g}{why}")
+            return out_of_range(f"input {self.name}", repr(value), self.unit, range_text(self.lo, self.hi),
+                                self.reason)
         return None
 
 
@@ -249,7 +249,8 @@ class PhysicsSlave(Fmi2Slave):
             self._fail(f"initialisation failed with these parameters ({type(e).__name__}: {e})")
         try:
             self._arm(physics)
-            reason = self._diverged()
+            found = self._diverged()
+            reason = found[0] if found else None
         except Exception as e:          # noqa: BLE001
             reason = f"{type(e).__name__}: {e}"
         if reason:
@@ -300,6 +301,7 @@ class PhysicsSlave(Fmi2Slave):
         return "an input is outside its declared range"     # (Var.check agrees: tests)
 
     def _diverged(self):
+        """``envelope.violation`` of the state: None, or (reason, coupling)."""
         return violation(self, self._bounds)
 
     # ------------------------------------------------------------------ stepping
@@ -362,15 +364,13 @@ class PhysicsSlave(Fmi2Slave):
         warned = set(self._warned)
         try:
             msgs = self.physics_step(current_time, step_size)
-            reason = self._diverged()
+            found = self._diverged()
         except Exception as e:      # noqa: BLE001 -- a refusal, never a crash
-            msgs, reason = (), f"the step failed ({type(e).__name__}: {e})"
-        if reason:
+            msgs, found = (), (f"the step failed ({type(e).__name__}: {e})", False)
+        if found:
             self.restore(saved)
             self._warned = warned
-            self.log(f"doStep at t = {current_time!r} s over h = {step_size!r} s refused: {reason}; the"
-                     " state is left as it was before the step (a diverging coupling: shorten the step)",
-                     Fmi2Status.error)
+            self.log(_step_refusal(current_time, step_size, *found), Fmi2Status.error)
             return False
         for msg in msgs:
             self.log(msg, Fmi2Status.warning)
@@ -379,10 +379,9 @@ class PhysicsSlave(Fmi2Slave):
 
     def refuse_step(self, current_time, step_size, saved):
         """The fast paths' way out: restore ``saved``, log why, return False."""
-        reason = self._diverged() or "the state left its envelope"
+        found = self._diverged() or ("the state left its envelope", False)
         self.restore(saved)
-        self.log(f"doStep at t = {current_time!r} s over h = {step_size!r} s refused: {reason}; the state is"
-                 " left as it was before the step (a diverging coupling: shorten the step)", Fmi2Status.error)
+        self.log(_step_refusal(current_time, step_size, *found), Fmi2Status.error)
         return False
 
     def warn_once(self, key, msg, status=Fmi2Status.warning):
@@ -549,11 +548,11 @@ class PhysicsSlave(Fmi2Slave):
         try:
             self.physics = fresh
             self._bounds = self.resolve_envelope(params)
-            reason = self._diverged()
+            found = self._diverged()
         finally:
             self.physics, self._bounds = live
-        if reason:
-            return f"its physics state is outside the envelope: {reason}", None
+        if found:
+            return f"its physics state is outside the envelope: {found[0]}", None
         reason = self.check_state(fresh)
         if reason:
             return reason, None
@@ -572,6 +571,14 @@ class PhysicsSlave(Fmi2Slave):
     @staticmethod
     def _fmu_state_from_bytes(state):
         return fmu_state.from_bytes(state)
+
+
+def _step_refusal(current_time, step_size, reason, coupling):
+    """The message of a step refused after the physics ran (the state put back): the
+    reason, and the advice to shorten the step where a diverging coupling is the
+    likely cause (``envelope.Bound.coupling``; native/src/instance.c doStep)."""
+    return (f"doStep at t = {current_time!r} s over h = {step_size!r} s refused: {reason}; the state is left"
+            f" as it was before the step{COUPLING_ADVICE if coupling else ''}")
 
 
 def _copy(value):

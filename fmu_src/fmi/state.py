@@ -15,6 +15,8 @@ import math
 import re
 from pathlib import Path
 
+from ..params_table import out_of_range, range_text
+
 FORMAT = "sp-ehsa-fmu-state"
 VERSION = 1
 
@@ -130,7 +132,8 @@ def check_books(energies, nonnegative, residual, scale, rtol):
     of the balance above ``rtol`` of ``scale`` (the books' size) plus 1 nJ."""
     for name in nonnegative:
         if energies[name] < 0.0:
-            return f"state E_{name} = {energies[name]!r} J is negative: it only ever grows from 0"
+            return out_of_range(f"state E_{name}", repr(energies[name]), "J", range_text(0.0, math.inf),
+                                "it only ever grows from 0")
     if not abs(residual) <= rtol * scale + 1e-9:
         return (f"the state's energy books do not close: residual {residual:.6g} J of {scale:.6g} J"
                 f" (more than {rtol:g})")

@@ -55,11 +55,11 @@ const VariableInfo modelVariables[N_VARIABLES] = {
 const size_t modelVariableCount = N_VARIABLES;
 
 const EnvelopeInfo modelEnvelope[5] = {
-    {"v_bus", "V", 19, 0.0, 1000.0, "a 12.8 V pack's DC link; a kilovolt is a diverging coupling", 0},
-    {"v_batt", "V", 20, 0.0, 100.0, "a 12.8 V pack", 0},
-    {"soc", "1", 23, -0.5, 1.5, "the OCV table extrapolated by half a pack beyond empty or full", 0},
-    {"i_batt", "A", 24, -10000.0, 10000.0, "tens of kiloamperes are no battery circuit", 0},
-    {"i_dump", "A", 25, -10000.0, 10000.0, "tens of kiloamperes are no battery circuit", 0},
+    {"v_bus", "V", 19, 0.0, 1000.0, "a 12.8 V pack's DC link; a kilovolt is a diverging coupling", 0, 1},
+    {"v_batt", "V", 20, 0.0, 100.0, "a 12.8 V pack", 0, 0},
+    {"soc", "1", 23, -0.5, 1.5, "the OCV table extrapolated by half a pack beyond empty or full", 0, 0},
+    {"i_batt", "A", 24, -10000.0, 10000.0, "tens of kiloamperes are no battery circuit", 0, 1},
+    {"i_dump", "A", 25, -10000.0, 10000.0, "tens of kiloamperes are no battery circuit", 0, 1},
 };
 
 const size_t modelEnvelopeCount = N_ENVELOPE;

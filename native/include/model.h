@@ -73,6 +73,8 @@ typedef struct {
     double lo, hi;                 /* inclusive; custom entries: from envelopeEntry */
     const char *reason;
     int custom;                    /* value or bounds computed by the model (envelopeEntry) */
+    int coupling;                  /* Bound.coupling: a diverging host coupling is the likely
+                                      cause of leaving it (the refusal advises a shorter step) */
 } EnvelopeInfo;
 
 /* the longest log line the glue formats */
@@ -170,6 +172,16 @@ void logMessage(ModelInstance *comp, Status status, const char *fmt, ...)
 /* Python's repr() of a double ("0.1", "1e-05", "100.0", "nan", "-inf"), so that
  * a message names a value as the Python FMU's does */
 const char *pyRepr(double x, char *buf, size_t size);
+
+/* params_table.range_text: the interval lo..hi as every range refusal writes it,
+ * "[" / "]" for an end that is allowed, "(" / ")" for one that is not (an infinite
+ * end always), the ends as %g writes them: "[1e-05, 1]", "(0, inf)" */
+const char *rangeText(double lo, double hi, int lo_open, int hi_open, char *buf, size_t size);
+
+/* params_table.out_of_range: "NAME = VALUE UNIT is out of range RANGE (WHY)" into
+ * msg (unit "1" left out; why NULL: no parenthesis); the snprintf length */
+int outOfRange(char *msg, size_t size, const char *name, const char *value, const char *unit,
+               const char *range, const char *why);
 
 /* Var.check of the input vr: OK, or Error with the reason in msg */
 Status checkInput(ModelInstance *comp, unsigned vr, char *msg, size_t msg_size);

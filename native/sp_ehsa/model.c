@@ -76,25 +76,27 @@ Status checkParameters(ModelInstance *comp, char *msg, size_t msg_size)
 /* SpEhsa.check_inputs */
 Status checkInputs(ModelInstance *comp, char *msg, size_t msg_size)
 {
-    char a[40];
+    char a[40], range[80], why[160];
     const double stroke = params(comp)->stroke;
     const int lm = M(p).load_mode;
     if (checkInput(comp, VR_x, msg, msg_size) != OK || checkInput(comp, VR_v, msg, msg_size) != OK)
         return Error;
     if (!(-MODEL_X_PAST <= M(x) && M(x) <= stroke + MODEL_X_PAST)) {
-        snprintf(msg, msg_size, "input x = %s m is more than %g m past an end stop: must be in [%g, stroke + %g]"
-                 " = [%g, %g] m (a diverging coupling?)", pyRepr(M(x), a, sizeof a), MODEL_X_PAST, -MODEL_X_PAST,
-                 MODEL_X_PAST, -MODEL_X_PAST, stroke + MODEL_X_PAST);
+        snprintf(why, sizeof why, "more than %g m past an end stop: [%g, stroke + %g] m; a diverging coupling?",
+                 MODEL_X_PAST, -MODEL_X_PAST, MODEL_X_PAST);
+        outOfRange(msg, msg_size, "input x", pyRepr(M(x), a, sizeof a), "m",
+                   rangeText(-MODEL_X_PAST, stroke + MODEL_X_PAST, 0, 0, range, sizeof range), why);
         return Error;
     }
     if (lm == 1 && !(0.0 < M(R_load) && M(R_load) <= MODEL_R_LOAD_MAX)) {
-        snprintf(msg, msg_size, "input R_load = %s Ohm must be in (0, %g] (load_mode 1; %g Ohm is an open circuit)",
-                 pyRepr(M(R_load), a, sizeof a), MODEL_R_LOAD_MAX, MODEL_R_LOAD_MAX);
+        snprintf(why, sizeof why, "load_mode 1; %g Ohm is an open circuit", MODEL_R_LOAD_MAX);
+        outOfRange(msg, msg_size, "input R_load", pyRepr(M(R_load), a, sizeof a), "Ohm",
+                   rangeText(0.0, MODEL_R_LOAD_MAX, 1, 0, range, sizeof range), why);
         return Error;
     }
     if (lm == 2 && !(0.0 <= M(v_bus) && M(v_bus) <= MODEL_V_BUS_MAX)) {
-        snprintf(msg, msg_size, "input v_bus = %s V must be in [0, %g] V (load_mode 2)",
-                 pyRepr(M(v_bus), a, sizeof a), MODEL_V_BUS_MAX);
+        outOfRange(msg, msg_size, "input v_bus", pyRepr(M(v_bus), a, sizeof a), "V",
+                   rangeText(0.0, MODEL_V_BUS_MAX, 0, 0, range, sizeof range), "load_mode 2");
         return Error;
     }
     return OK;

@@ -71,11 +71,11 @@ const VariableInfo modelVariables[N_VARIABLES] = {
 const size_t modelVariableCount = N_VARIABLES;
 
 const EnvelopeInfo modelEnvelope[5] = {
-    {"F", "N", 37, -1000000.0, 1000000.0, "a motorcycle absorber carries kilonewtons; meganewtons are a diverging coupling", 0},
-    {"F_end", "N", 38, -1000000.0, 1000000.0, "a motorcycle absorber carries kilonewtons; meganewtons are a diverging coupling", 0},
-    {"F_mean", "N", 39, -1000000.0, 1000000.0, "a motorcycle absorber carries kilonewtons; meganewtons are a diverging coupling", 0},
-    {"omega_gen", "rad/s", -1, NAN, NAN, "the pulley rim at more than 100 m/s: a diverging coupling", 1},
-    {"x_end", "m", -1, -2.0, NAN, "the stroke at the end of the step's hold x + v h, 2 m past an end stop", 1},
+    {"F", "N", 37, -1000000.0, 1000000.0, "a motorcycle absorber carries kilonewtons; meganewtons are a diverging coupling", 0, 1},
+    {"F_end", "N", 38, -1000000.0, 1000000.0, "a motorcycle absorber carries kilonewtons; meganewtons are a diverging coupling", 0, 1},
+    {"F_mean", "N", 39, -1000000.0, 1000000.0, "a motorcycle absorber carries kilonewtons; meganewtons are a diverging coupling", 0, 1},
+    {"omega_gen", "rad/s", -1, NAN, NAN, "the pulley rim at more than 100 m/s: a diverging coupling", 1, 1},
+    {"x_end", "m", -1, -2.0, NAN, "the stroke at the end of the step's hold x + v h, 2 m past an end stop", 1, 1},
 };
 
 const size_t modelEnvelopeCount = N_ENVELOPE;

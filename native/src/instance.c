@@ -198,7 +198,10 @@ Status setInteger(ModelInstance *comp, unsigned vr, long long value, int asEnume
         if (settable(comp, v, (double)value) != OK)
             return Error;
         if (value < -2147483647LL - 1 || value > 2147483647LL) {
-            logMessage(comp, Error, "%s = %lld is out of range: must be an Int32", v->name, value);
+            char val[24], msg[256];
+            snprintf(val, sizeof val, "%lld", value);
+            outOfRange(msg, sizeof msg, v->name, val, v->unit, "[-2147483648, 2147483647]", "an Int32");
+            logMessage(comp, Error, "%s", msg);
             return Error;
         }
     }
@@ -375,12 +378,26 @@ Status enterInitialization(ModelInstance *comp)
     return OK;
 }
 
-/* Param.check (fmu_src/fmi/table.py) of one parameter: the reason into buf, or 0 */
+const char *rangeText(double lo, double hi, int lo_open, int hi_open, char *buf, size_t size)
+{
+    snprintf(buf, size, "%s%g, %g%s", lo_open || lo == -INFINITY ? "(" : "[", lo, hi,
+             hi_open || hi == INFINITY ? ")" : "]");
+    return buf;
+}
+
+int outOfRange(char *msg, size_t size, const char *name, const char *value, const char *unit,
+               const char *range, const char *why)
+{
+    const int dimensionless = strcmp(unit, "1") == 0;
+    return snprintf(msg, size, "%s = %s%s%s is out of range %s%s%s%s", name, value, dimensionless ? "" : " ",
+                    dimensionless ? "" : unit, range, why ? " (" : "", why ? why : "", why ? ")" : "");
+}
+
+/* Param.check (fmu_src/params_table.py) of one parameter: the reason into buf, or 0 */
 static int checkParameter(ModelInstance *comp, const VariableInfo *v, char *buf, size_t size)
 {
-    char val[40], unit[40];
+    char val[40], range[80];
     double x;
-    const char *op;
 
     if (v->kind == KIND_INTEGER) {
         x = (double)*intAt(comp, v);
@@ -391,23 +408,16 @@ static int checkParameter(ModelInstance *comp, const VariableInfo *v, char *buf,
         if (!isfinite(x))
             return snprintf(buf, size, "%s = %s is not a finite number", v->name, val);
     }
-    snprintf(unit, sizeof unit, "%s%s", strcmp(v->unit, "1") == 0 ? "" : " ",
-             strcmp(v->unit, "1") == 0 ? "" : v->unit);
-    if (x < v->lo || (v->lo_open && x == v->lo)) {
-        op = v->lo_open ? ">" : ">=";
-        return snprintf(buf, size, "%s = %s%s is out of range: must be %s %g", v->name, val, unit, op, v->lo);
-    }
-    if (x > v->hi || (v->hi_open && x == v->hi)) {
-        op = v->hi_open ? "<" : "<=";
-        return snprintf(buf, size, "%s = %s%s is out of range: must be %s %g", v->name, val, unit, op, v->hi);
-    }
+    if (x < v->lo || (v->lo_open && x == v->lo) || x > v->hi || (v->hi_open && x == v->hi))
+        return outOfRange(buf, size, v->name, val, v->unit,
+                          rangeText(v->lo, v->hi, v->lo_open, v->hi_open, range, sizeof range), NULL);
     return 0;
 }
 
 Status checkInput(ModelInstance *comp, unsigned vr, char *msg, size_t msg_size)
 {
     const VariableInfo *v = findVariable(vr);
-    char val[40];
+    char val[40], name[80], range[80];
     double x = v->kind == KIND_REAL ? *realAt(comp, v) : (double)*intAt(comp, v);
     if (isfinite(x) && v->lo <= x && x <= v->hi)
         return OK;                    /* the common case: no formatting */
@@ -417,9 +427,11 @@ Status checkInput(ModelInstance *comp, unsigned vr, char *msg, size_t msg_size)
         snprintf(val, sizeof val, "%d", *intAt(comp, v));
     if (!isfinite(x))
         snprintf(msg, msg_size, "input %s = %s %s is not finite", v->name, val, v->unit);
-    else
-        snprintf(msg, msg_size, "input %s = %s %s is out of range: must be >= %g and <= %g%s%s%s", v->name, val,
-                 v->unit, v->lo, v->hi, v->reason ? " (" : "", v->reason ? v->reason : "", v->reason ? ")" : "");
+    else {
+        snprintf(name, sizeof name, "input %s", v->name);
+        outOfRange(msg, msg_size, name, val, v->unit, rangeText(v->lo, v->hi, 0, 0, range, sizeof range),
+                   v->reason);
+    }
     return Error;
 }
 
@@ -444,8 +456,9 @@ static int modelInputsRefused(ModelInstance *comp, char *msg, size_t msg_size)
 }
 
 /* envelope.violation: the first bound the state breaks, then any output that is not
- * finite; 0 if the state is inside */
-static int diverged(ModelInstance *comp, char *msg, size_t msg_size)
+ * finite, with *coupling that bound's Bound.coupling (a non-finite output: 0); 0 if
+ * the state is inside */
+static int diverged(ModelInstance *comp, char *msg, size_t msg_size, int *coupling)
 {
     char val[40], tmp[8];
     size_t k;
@@ -460,10 +473,13 @@ static int diverged(ModelInstance *comp, char *msg, size_t msg_size)
 #endif
         else if (getOutputReal(comp, (unsigned)b->vr, &value, tmp, sizeof tmp) != OK)
             value = NAN;
-        if (!(lo <= value && value <= hi))
+        if (!(lo <= value && value <= hi)) {
+            *coupling = b->coupling;
             return snprintf(msg, msg_size, "%s = %s %s left its envelope [%g, %g] %s (%s)", b->name,
                             pyRepr(value, val, sizeof val), b->unit, lo, hi, b->unit, b->reason);
+        }
     }
+    *coupling = 0;
     for (k = 0; k < modelVariableCount; k++) {
         const VariableInfo *v = &modelVariables[k];
         double value;
@@ -483,6 +499,7 @@ Status exitInitialization(ModelInstance *comp)
 {
     char msg[MODEL_MSG_MAX], one[512];
     size_t i, used = 0;
+    int coupling;
 
     msg[0] = '\0';
     for (i = 0; i < modelVariableCount; i++) {
@@ -510,7 +527,7 @@ Status exitInitialization(ModelInstance *comp)
         logMessage(comp, Error, "initialisation failed with these parameters (%s)", msg);
         return Error;
     }
-    if (diverged(comp, msg, sizeof msg)) {
+    if (diverged(comp, msg, sizeof msg, &coupling)) {
         logMessage(comp, Error, "initial state refused: %s", msg);
         return Error;
     }
@@ -575,6 +592,7 @@ Status doStep(ModelInstance *comp, double t, double h)
     char msg[MODEL_MSG_MAX], why[MODEL_MSG_MAX], a[40], b[40];
     ModelSnapshot snap;
     Status s;
+    int coupling = 0;
 
     msg[0] = '\0';
     if (checkCall(comp, t, h, msg, sizeof msg) || modelInputsRefused(comp, msg, sizeof msg)) {
@@ -594,15 +612,15 @@ Status doStep(ModelInstance *comp, double t, double h)
         (void)h;
 #endif
         if (fast < 0)
-            diverged(comp, why, sizeof why);
-        else if (fast == 0 && !diverged(comp, why, sizeof why))
+            diverged(comp, why, sizeof why, &coupling);
+        else if (fast == 0 && !diverged(comp, why, sizeof why, &coupling))
             snprintf(why, sizeof why, "the state left its envelope");   /* PhysicsSlave.refuse_step */
     }
-    if (why[0]) {
+    if (why[0]) {       /* fmi.slave._step_refusal, envelope.COUPLING_ADVICE */
         restoreSnapshot(comp, &snap);
         logMessage(comp, Error, "doStep at t = %s s over h = %s s refused: %s; the state is left as it was"
-                   " before the step (a diverging coupling: shorten the step)", pyRepr(t, a, sizeof a),
-                   pyRepr(h, b, sizeof b), why);
+                   " before the step%s", pyRepr(t, a, sizeof a), pyRepr(h, b, sizeof b), why,
+                   coupling ? " (a diverging coupling: shorten the step)" : "");
         return Error;
     }
     if (s == Warning)

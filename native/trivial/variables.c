@@ -20,7 +20,7 @@ const VariableInfo modelVariables[N_VARIABLES] = {
 const size_t modelVariableCount = N_VARIABLES;
 
 const EnvelopeInfo modelEnvelope[1] = {
-    {"", "", -1, 0.0, 0.0, "", 0},
+    {"", "", -1, 0.0, 0.0, "", 0, 0},
 };
 
 const size_t modelEnvelopeCount = N_ENVELOPE;
