@@ -87,15 +87,17 @@ def _run(slave, k0, k1, h=1e-3):
     return rows
 
 
-@pytest.mark.parametrize("name,value", [("x", math.nan), ("v", math.inf), ("v", -math.inf)])
-def test_non_finite_input_is_refused_with_a_message(spehsa_fmu, name, value):
+@pytest.mark.parametrize("name,unit,value", [("x", "m", math.nan), ("v", "m/s", math.inf), ("v", "m/s", -math.inf)])
+def test_non_finite_input_is_refused_with_a_message(spehsa_fmu, name, unit, value):
+    """Refused at the step it is sent for, as not finite (not for a range or anything
+    else), naming the input; the instance then steps on."""
     s = Slave(spehsa_fmu, "bad")
     try:
         _run(s, 0, 10)
         s.set({name: value})
         with pytest.raises(FmiError) as e:
             s.step(1e-3)
-        assert f"input {name} = {value!r}" in str(e.value)
+        assert str(e.value).endswith(f" s refused: input {name} = {value!r} {unit} is not finite"), str(e.value)
         # nothing was advanced: valid input continues normally, with finite outputs
         s.set(dict(zip(("x", "v"), _sine_inputs(10))))
         s.step(1e-3)
@@ -110,24 +112,29 @@ def test_non_positive_step_is_refused(spehsa_fmu, h):
     try:
         with pytest.raises(FmiError) as e:
             s.step(h)
-        assert "communication step size" in str(e.value)
+        assert str(e.value).endswith(f"refused: communication step size = {h!r} s refused: must be finite and > 0")
     finally:
         s.free()
 
 
+_R_LOAD_RANGE = " Ohm is out of range (0, 1e+09] (load_mode 1; 1e+09 Ohm is an open circuit)"
+
+
 @pytest.mark.parametrize("params,inputs,needle", [
-    ({"load_mode": 1}, {"R_load": 0.0}, "R_load = 0.0"),
-    ({"load_mode": 1}, {"R_load": 1e12}, "R_load = 1000000000000.0"),
-    ({"load_mode": 1}, {"R_load": math.nan}, "R_load = nan"),
-    ({"load_mode": 2}, {"v_bus": -1.0}, "v_bus = -1.0"),
+    ({"load_mode": 1}, {"R_load": 0.0}, "R_load = 0.0" + _R_LOAD_RANGE),
+    ({"load_mode": 1}, {"R_load": 1e12}, "R_load = 1000000000000.0" + _R_LOAD_RANGE),
+    ({"load_mode": 1}, {"R_load": math.nan}, "R_load = nan" + _R_LOAD_RANGE),
+    ({"load_mode": 2}, {"v_bus": -1.0}, "v_bus = -1.0 V is out of range [0, 1000] (load_mode 2)"),
 ])
 def test_bad_mode_inputs_are_refused(spehsa_fmu, params, inputs, needle):
+    """The input of the load mode in use, outside the range that mode takes, is refused
+    at the step naming it, its value and the whole range (the message in full)."""
     s = Slave(spehsa_fmu, "badmode", params=params)
     try:
         s.set(inputs)
         with pytest.raises(FmiError) as e:
             s.step(1e-3)
-        assert needle in str(e.value)
+        assert str(e.value).endswith("doStep at t = 0.0 s refused: input " + needle), str(e.value)
     finally:
         s.free()
 
@@ -151,21 +158,32 @@ def test_energy_audit_holds_up_to_the_largest_accepted_load(spehsa_fmu, R_load):
     assert abs(audit) < 1e-3 * e_mech
 
 
+def _out_of_range(name, text):
+    """The refusal of parameter ``name`` sent as ``text``: its unit and its range as
+    the table documents them (the README tables)."""
+    from fmu_src.sp_ehsa.params import TABLE
+    p = {q.name: q for q in TABLE}[name]
+    unit = "" if p.unit == "1" else f" {p.unit}"
+    return f"{name} = {text}{unit} is out of range {p.range_text()}"
+
+
 @pytest.mark.parametrize("params,needle", [
-    ({"R_comp": -1.0}, "R_comp = -1.0"),
-    ({"R_i": 0.0}, "R_i = 0.0"),
-    ({"eta_mul": 1.2}, "eta_mul = 1.2"),
-    ({"eta_pp": 0.0}, "eta_pp = 0.0"),
-    ({"r_pp": 0.0}, "r_pp = 0.0"),
-    ({"J_gen": -1e-5}, "J_gen = -1e-05"),
-    ({"load_mode": 5}, "load_mode = 5"),
-    ({"T_cu": math.nan}, "T_cu = nan"),
-    ({"K_i": 0.05}, "K_i = 0.05"),
+    ({"R_comp": -1.0}, _out_of_range("R_comp", "-1.0")),
+    ({"R_i": 0.0}, _out_of_range("R_i", "0.0")),
+    ({"eta_mul": 1.2}, _out_of_range("eta_mul", "1.2")),
+    ({"eta_pp": 0.0}, _out_of_range("eta_pp", "0.0")),
+    ({"r_pp": 0.0}, _out_of_range("r_pp", "0.0")),
+    ({"J_gen": -1e-5}, _out_of_range("J_gen", "-1e-05")),
+    ({"load_mode": 5}, _out_of_range("load_mode", "5")),
+    ({"T_cu": math.nan}, "T_cu = nan is not a finite number"),
+    ({"K_i": 0.05}, "K_i = 0.05 N.m/A is below K_gen = 0.098 V.s/rad: the machine would create energy"),
 ])
 def test_bad_parameter_is_refused_at_initialisation(spehsa_fmu, params, needle):
+    """Refused at exitInitializationMode for its own reason alone (the message in full):
+    out of its range, not a number, or against another parameter (the cross check)."""
     with pytest.raises(FmiError) as e:
         Slave(spehsa_fmu, "badparam", params=params)
-    assert needle in str(e.value)
+    assert str(e.value).endswith("): parameters refused: " + needle), str(e.value)
 
 
 def test_leaving_the_stroke_is_warned_once_per_excursion(spehsa_fmu):
