@@ -79,16 +79,20 @@ VARIABLES = (
 
 
 _DIVERGED = "a diverging coupling"
-#: coupling: a kilovolt on the link and tens of kiloamperes are the loop with the bridge
-#: (i_in against v_bus) overshooting; a pack below 0 V or above 100 V, or charged or
-#: drained by half a pack beyond its table, is the load, the run's length or the
-#: parameters outgrowing the pack: a shorter step changes none of them
+#: coupling: a kilovolt on the link, and tens of kiloamperes into the pack (1e4 A through
+#: R_s + R_0 of 8..60 mOhm is a link at 100..600 V, inside its bound), are the loop with
+#: the bridge (i_in against v_bus) overshooting. Not so the rest: the charge controller
+#: opens the charge path at V_max and the disconnect drops the load at V_lvd, so a pack
+#: below 0 V or above 100 V, or half a pack beyond its table, is the load, the run's
+#: length or the parameters outgrowing the pack; and the dump takes 1e4 A inside a
+#: 1 kV link only through R_dump < 0.1 Ohm (its plausible range starts there): the
+#: parameters again. A shorter step changes none of those
 ENVELOPE = (
     Bound("v_bus", "V", 0.0, 1.0e3, f"a 12.8 V pack's DC link; a kilovolt is {_DIVERGED}", coupling=True),
     Bound("v_batt", "V", 0.0, 100.0, "a 12.8 V pack", coupling=False),
     Bound("soc", "1", -0.5, 1.5, "the OCV table extrapolated by half a pack beyond empty or full", coupling=False),
     Bound("i_batt", "A", -1.0e4, 1.0e4, "tens of kiloamperes are no battery circuit", coupling=True),
-    Bound("i_dump", "A", -1.0e4, 1.0e4, "tens of kiloamperes are no battery circuit", coupling=True),
+    Bound("i_dump", "A", -1.0e4, 1.0e4, "tens of kiloamperes are no battery circuit", coupling=False),
 )
 
 

@@ -59,7 +59,7 @@ const EnvelopeInfo modelEnvelope[5] = {
     {"v_batt", "V", 20, 0.0, 100.0, "a 12.8 V pack", 0, 0},
     {"soc", "1", 23, -0.5, 1.5, "the OCV table extrapolated by half a pack beyond empty or full", 0, 0},
     {"i_batt", "A", 24, -10000.0, 10000.0, "tens of kiloamperes are no battery circuit", 0, 1},
-    {"i_dump", "A", 25, -10000.0, 10000.0, "tens of kiloamperes are no battery circuit", 0, 1},
+    {"i_dump", "A", 25, -10000.0, 10000.0, "tens of kiloamperes are no battery circuit", 0, 0},
 };
 
 const size_t modelEnvelopeCount = N_ENVELOPE;
