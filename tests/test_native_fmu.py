@@ -667,6 +667,12 @@ def test_a_refused_set_changes_nothing(model, case):
     stored: PhysicsSlave._set_all)."""
     py_status, py_errors, py_held, py_outs = _refused_set(FMUS / f"{model}.fmu", 2, model, case, True)
     assert py_status == 4 and len(py_errors) == 1, (py_status, py_errors)
+    name, value = SET_RUNS[model]["parameter"]
+    why = {"parameter": f"parameter {name} cannot be set after initialisation (value {value!r} refused): set it"
+                        " before exitInitializationMode, or reset",
+           "output": f"{SET_RUNS[model]['output'][0]} is an output and cannot be set",
+           "unknown": f"value reference 10000 is not a Real variable of {model}"}[case]
+    assert py_errors == [why], py_errors          # refused for the variable that cannot be set
     assert py_held == SET_RUNS[model]["inputs"][SET_RUNS[model]["input"][0]]
     for fmi in (2, 3):
         status, errors, held, outs = _refused_set(None, fmi, model, case, False)
@@ -898,6 +904,10 @@ def test_refused_step_leaves_the_state_as_it_was(model, fmi):
         h.step(0.0, 1e-3 * 100_001 * 10)        # too many substeps: refused before any physics
     with pytest.raises(FMICallException):
         h.step(5e-4, 1e-3)                      # not the FMU's time
+    errors = h.messages()
+    assert len(errors) == 2 and "internal substeps of" in errors[0] and "shorten the step" in errors[0], errors
+    assert errors[1].startswith("doStep at t = 0.0005 s refused: communication point 0.0005 s is not the FMU's"
+                                " time 0.0 s"), errors
     h.step(0.0, 1e-3)
     assert h.get_many(run["outs"]) == expect
     h.free()
