@@ -544,6 +544,11 @@ SPEHSA_REFUSALS = {
         _step_with([(0.0, 1e-3, {"x": 0.54, "v": 0.0})], k_stop=1e9),
         _ENVELOPE_STEP + "F = {V} N left its envelope [-1e+06, 1e+06] N (a motorcycle absorber carries kilonewtons;"
         " meganewtons are a diverging coupling)" + _PUT_BACK + _SHORTEN),
+    # a 5e-324 s step: F = nan (found by the fuzzing), a numerical failure: no advice
+    "force NaN after a subnormal step": (
+        _step_with([(0.0, 1e-3, {"x": 0.02, "v": 0.05}), (1e-3, 5e-324, {"v": 0.5})]),
+        "doStep at t = 0.001 s over h = 5e-324 s refused: F = nan N left its envelope [-1e+06, 1e+06] N (a motorcycle"
+        " absorber carries kilonewtons; meganewtons are a diverging coupling)" + _PUT_BACK),
 }
 
 
@@ -816,7 +821,7 @@ def test_a_state_blob_without_guid_is_refused(model, fmi):
 REFUSED_BY_ENVELOPE = {
     # a 5e-324 s step: F = nan, refused by the envelope (found by the fuzzing)
     "SpEhsa": (dict(), {"x": 0.02, "v": 0.05}, {"x": 0.02, "v": 0.5}, 5e-324,
-               "refused: F = nan N left its envelope [-1e+06, 1e+06] N"),
+               "refused: F = nan N left its envelope [-1e+06, 1e+06] N"),     # (no advice: NaN, not a loop)
     # 1 kA into a full battery through a 100 Ohm dump: 1 kV on 1 mF within the step
     "BatteryCircuit": (dict(soc0=1.0, C_bus=1e-3, R_slope=99.0, R_dump=100.0), {"i_in": 0.5},
                        {"i_in": 1000.0}, 1e-3, "refused: v_bus = "),
@@ -847,6 +852,9 @@ def test_a_refused_step_leaves_the_serialized_state_bit_exact(model, fmi):
     with pytest.raises(FMICallException) as e:
         a.step(1e-3, h_bad)
     assert _status(e) == 3 and why in a.messages()[-1] and "left its envelope [" in a.messages()[-1], a.messages()
+    # a NaN is a numerical failure, a kilovolt the loop overshooting: a shorter step only for the latter
+    assert a.messages()[-1].endswith("before the step" + ("" if model == "SpEhsa" else
+                                                         " (a diverging coupling: shorten the step)")), a.messages()
     assert a.get_many(STATE_RUNS[model]["outs"]) == outs
     a.set(**good)                       # the inputs of the blob's instance again
     assert _blob(a) == before

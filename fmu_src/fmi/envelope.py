@@ -65,14 +65,15 @@ class Bound:
 def violation(slave, resolved):
     """The first bound of ``resolved`` ((Bound, lo, hi) triples) the slave's state
     breaks, then any output that is not finite: ``(reason, coupling)``, the reason one
-    line naming the variable, its value and the envelope, ``coupling`` the bound's (a
-    non-finite output: False, a numerical failure rather than a step too long, which
-    leaves a bound first); None if the state is inside."""
+    line naming the variable, its value and the envelope, ``coupling`` the bound's. A
+    NaN, or a non-finite output, is a numerical failure rather than a step too long (a
+    diverging loop grows over steps, through the bound, long before it overflows):
+    ``coupling`` False. None if the state is inside."""
     for b, lo, hi in resolved:
         value = b.getter(slave)
         if not lo <= value <= hi:
             return (f"{b.name} = {value!r} {b.unit} left its envelope [{lo:g}, {hi:g}] {b.unit}"
-                    f" ({b.reason})"), b.coupling
+                    f" ({b.reason})"), b.coupling and not math.isnan(value)
     for var in slave.VARIABLES:
         if var.causality != "output":
             continue

@@ -456,8 +456,8 @@ static int modelInputsRefused(ModelInstance *comp, char *msg, size_t msg_size)
 }
 
 /* envelope.violation: the first bound the state breaks, then any output that is not
- * finite, with *coupling that bound's Bound.coupling (a non-finite output: 0); 0 if
- * the state is inside */
+ * finite, with *coupling that bound's Bound.coupling (a NaN or a non-finite output:
+ * 0); 0 if the state is inside */
 static int diverged(ModelInstance *comp, char *msg, size_t msg_size, int *coupling)
 {
     char val[40], tmp[8];
@@ -474,7 +474,7 @@ static int diverged(ModelInstance *comp, char *msg, size_t msg_size, int *coupli
         else if (getOutputReal(comp, (unsigned)b->vr, &value, tmp, sizeof tmp) != OK)
             value = NAN;
         if (!(lo <= value && value <= hi)) {
-            *coupling = b->coupling;
+            *coupling = b->coupling && !isnan(value);
             return snprintf(msg, msg_size, "%s = %s %s left its envelope [%g, %g] %s (%s)", b->name,
                             pyRepr(value, val, sizeof val), b->unit, lo, hi, b->unit, b->reason);
         }
