@@ -340,15 +340,15 @@ REPRODUCERS = {
 #: what the host must see for the reproducers of parameters the numerics cannot honour
 #: (energy from nothing, NaN, a bare ZeroDivisionError, a step that never ended before):
 #: exitInitializationMode refused, and a log line naming each variable, the value sent
-#: and the bound of its documented range (the README table) it breaks
+#: and its whole documented range (the README table)
 EXPECTED_LOG = {
-    "spehsa-L_i-1e-300": ["parameters refused: L_i = 1e-300 H is out of range: must be >= 1e-05"],
-    "spehsa-eta-1e-300": ["parameters refused: eta_pp = 1e-300 is out of range: must be >= 0.5; eta_ec = 1e-300"
-                          " is out of range: must be >= 0.5; eta_mul = 1e-300 is out of range: must be >= 0.5"],
-    "spehsa-eta_mul-subnormal": ["parameters refused: eta_mul = 5e-324 is out of range: must be >= 0.5"],
+    "spehsa-L_i-1e-300": ["parameters refused: L_i = 1e-300 H is out of range [1e-05, 1]"],
+    "spehsa-eta-1e-300": ["parameters refused: eta_pp = 1e-300 is out of range [0.5, 1]; eta_ec = 1e-300"
+                          " is out of range [0.5, 1]; eta_mul = 1e-300 is out of range [0.5, 1]"],
+    "spehsa-eta_mul-subnormal": ["parameters refused: eta_mul = 5e-324 is out of range [0.5, 1]"],
     # J_pl .. J_mul may be 0 (massless stages); the rotor may not: the drivetrain needs a mass
-    "spehsa-no-inertia": ["parameters refused: J_gen = 0.0 kg.m2 is out of range: must be >= 1e-07"],
-    "spehsa-h_max-1e-300": ["parameters refused: h_max = 1e-300 s is out of range: must be >= 1e-06"],
+    "spehsa-no-inertia": ["parameters refused: J_gen = 0.0 kg.m2 is out of range [1e-07, 1]"],
+    "spehsa-h_max-1e-300": ["parameters refused: h_max = 1e-300 s is out of range [1e-06, 1]"],
 }
 
 
