@@ -21,6 +21,7 @@ from fmpy import read_model_description
 
 from conftest import require_tool
 from harness.fmi_host import FmiError, Slave
+from test_exit_c_host import valgrind_records
 
 ROOT = Path(__file__).resolve().parent.parent
 FMUS = ROOT / "fmus"
@@ -548,19 +549,6 @@ def test_refusals_in_a_process_pool_and_at_exit():
     assert out.count("[ERROR] setFMUstate refused: the state blob (7 bytes) is not a valid FMU state: ") == 9
 
 
-def _valgrind_records(text):
-    """The error records of a valgrind log, each as its list of lines."""
-    records, current = [], []
-    for line in text.splitlines():
-        body = re.sub(r"^==\d+== ?", "", line)
-        if body.strip():
-            current.append(body)
-        elif current:
-            records.append(current)
-            current = []
-    return records + ([current] if current else [])
-
-
 def test_no_freed_memory_is_used_at_process_exit():
     """pythonfmu 0.7.0's binary, still mapped at exit, released its static PyState once
     more from its ELF destructor after the C++ static destructor had freed it (valgrind:
@@ -588,6 +576,6 @@ def test_no_freed_memory_is_used_at_process_exit():
                        env={**os.environ, "PYTHONMALLOC": "malloc"})
     assert r.returncode == 0 and "child ok" in r.stdout, r.stderr[-3000:]
     binary = re.compile(r"binaries/linux64/\w+\.so\)")
-    bad = [rec for rec in _valgrind_records(r.stderr)
+    bad = [rec for rec in valgrind_records(r.stderr)
            if re.match(r"Invalid (read|write|free)", rec[0]) and any(binary.search(x) for x in rec)]
     assert bad == [], "\n\n".join("\n".join(rec) for rec in bad)
