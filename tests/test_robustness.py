@@ -543,8 +543,9 @@ def test_refusals_in_a_process_pool_and_at_exit():
     """)
     assert_clean(rc, out, err)
     assert "pool ok 8" in out
-    # each refusal for its own reason (9 tasks: 8 in the pool, one in the parent)
-    assert out.count("[ERROR] start values refused: input v_bus = inf V is out of range [0, 1000] (load_mode 2)\n") == 5
+    # each refusal for its own reason (9 tasks: 8 in the pool, one in the parent); the
+    # workers share the pipe, and a line's end may come after another worker's text
+    assert out.count("[ERROR] start values refused: input v_bus = inf V is out of range [0, 1000] (load_mode 2)") == 5
     assert out.count("[ERROR] parameters refused: V_rec = 20.0 V must be below V_max = 14.4 V") == 4
     assert out.count("[ERROR] setFMUstate refused: the state blob (7 bytes) is not a valid FMU state: ") == 9
 
