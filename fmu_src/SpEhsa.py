@@ -158,8 +158,13 @@ class SpEhsa(PhysicsSlave):
         super()._arm(physics)
         p = physics.p
         # the fast path's constants: the longest step it takes, the rim speed bound
-        self._h_fast = min(p["h_warn"], MAX_SUBSTEPS * p["h_max"])
+        self._h_fast = min(p["h_warn"], MAX_SUBSTEPS * physics.h_max)
         self._u_max = V_MAX * physics.G
+
+    def substep(self):
+        """The absorber's internal substep [s]: h_max, or shorter where the belt mode
+        needs it (``absorber.BELT_RESOLVE``)."""
+        return self.physics.h_max
 
     def check_state(self, a):
         # the audit closes to 0.1 % (a few % with end stops and open terminals): 10 %

@@ -33,7 +33,7 @@ from hypothesis import strategies as st
 from fmu_src.BatteryCircuit import BatteryCircuit
 from fmu_src.battery.params import TABLE as BATTERY_TABLE
 from fmu_src.SpEhsa import SpEhsa
-from fmu_src.sp_ehsa.absorber import Absorber
+from fmu_src.sp_ehsa.absorber import BELT_RESOLVE, Absorber
 from fmu_src.sp_ehsa.params import DEFAULTS
 
 SETTINGS = settings(max_examples=40, deadline=None, derandomize=True, database=None,
@@ -177,6 +177,42 @@ def test_a_mode_ringing_through_zero_on_the_bridge_converges(K):
     assert ref.steps == 100 and ref.E_elec > 0.1 * ref.E_mech
     assert a.E_mech == pytest.approx(ref.E_mech, rel=1e-2)
     assert a.E_elec == pytest.approx(ref.E_elec, rel=2e-2)
+
+
+@pytest.mark.parametrize("k_c, r_pp, load_mode", [(1e10, 0.28, 1), (1e7, 0.1, 0), (8.33e6, 0.1, 2), (1e9, 0.02, 0)])
+def test_a_belt_mode_ringing_within_h_max_is_resolved(k_c, r_pp, load_mode):
+    """A stiff belt on a light reflected mass rings at omega_b = sqrt(k_c / M) several
+    times per h_max (omega_b h_max = 425, 5.5, 5.0, 11): the sign changes of the belt
+    power inside a substep went unseen, the piece ran with the wrong direction's
+    efficiency and booked negative gear losses (-14 % of the books at k_c = 1e10 N/m,
+    r_pp = 0.28 m) or, on a fast sine, more energy than it was given. The substep is now
+    at most BELT_RESOLVE / omega_b where the belt mode rings: every loss book >= 0 and
+    nothing from nothing after every step, and 1 ms steps within 1 % (E_mech) of a run
+    at a tenth of the substep (or 1 us, the lowest h_max)."""
+    p = {"k_c": k_c, "r_pp": r_pp, "load_mode": load_mode}
+    a0 = Absorber(dict(DEFAULTS, **p))
+    assert a0.omega_b * DEFAULTS["h_max"] > 4.0                     # the corner rings within h_max
+    assert a0.h_max == pytest.approx(BELT_RESOLVE / a0.omega_b, rel=1e-15)
+    for drive in ((0.01, 2.0, 1e-3), (0.02, 10.0, 1e-3), (0.003, 30.0, 1e-3)):
+        for a in run_spehsa(p, (5.0, 0.05), 7, *drive, 12.0):
+            excess, residual, scale = books(a)
+            assert excess <= ENERGY_RTOL * scale + ENERGY_ATOL, (excess, scale)
+            for term in ("gear", "fric", "machine", "copper", "diode", "belt"):
+                assert getattr(a, "E_" + term) >= -ENERGY_RTOL * scale, (term, a.E)
+        assert a.steps == 100
+        for ref in run_spehsa(dict(p, h_max=max(1e-6, 0.1 * a.h_max)), (5.0, 0.05), 7, *drive, 12.0):
+            pass
+        assert a.E_mech == pytest.approx(ref.E_mech, rel=1e-2)
+
+
+def test_the_paper_parameter_sets_keep_h_max():
+    """The belt cap leaves every parameter set of the paper at its h_max (omega_b h_max
+    0.41 .. 1.10 with either efficiency model), so their results are unchanged."""
+    from fmu_src.sp_ehsa.params import parameter_set
+    for name in ("motorcycle", "prototype"):
+        for em in (0, 1):
+            a = Absorber(dict(parameter_set(name), efficiency_model=em))
+            assert a.omega_b * a.p["h_max"] < 0.6 * BELT_RESOLVE and a.h_max == a.p["h_max"]
 
 
 # ------------------------------------------------------------------ BatteryCircuit

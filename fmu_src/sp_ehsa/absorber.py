@@ -15,7 +15,9 @@ a bridge onto v_bus), tau_f the regularised friction. Within one combination of 
 the first-order hold of x), so it is advanced exactly by a matrix exponential, cached
 per regime and step length. A step whose regime changes is halved until the change is
 located to within h_max / 2**MAX_DEPTH; a new R_load is a change at the step's start,
-located the same way. The current is a state of the exact update, so
+located the same way. The substep is h_max, or shorter where the belt mode rings faster
+than h_max resolves (``BELT_RESOLVE``): a regime change inside a substep is found only
+where the substep's end lies in another regime. The current is a state of the exact update, so
 the electrical time constant (tens of microseconds) never limits the step.
 """
 
@@ -36,6 +38,17 @@ STIFF_PIECE = 1.0
 #: ... and where its trapezoid books more than this many times the loop's power balance
 #: (a transient shorter than the piece; a smooth current has the two within 1e-5)
 STIFF_EXCESS = 2.0
+#: the internal substep resolves the belt mode omega_b = sqrt(k_c / M) where it rings
+#: (damping ratio c_c / (2 sqrt(k_c M)) below 1): at most BELT_RESOLVE / omega_b (a
+#: third of its period), shorter than h_max where the belt is stiff or the reflected
+#: mass small (see ``Absorber._derive``). Assumed numerics: a mode ringing several times
+#: per substep hides the sign changes of the belt power F_b u inside it (the drivetrain
+#: efficiency's direction), so the piece runs with the wrong direction's efficiency and
+#: books negative gear losses, or more energy than it was given (k_c = 1e10 N/m, r_pp
+#: = 0.28 m: omega_b h_max = 425; first seen at omega_b h_max = 5, none at 4 or below in
+#: tests/test_energy_corners.py's drives); every parameter set of the paper is below 1.1
+#: and keeps h_max
+BELT_RESOLVE = 2.0
 
 LOSS_TERMS = ("gear", "fric", "machine", "copper", "diode", "belt", "stop")
 ENERGY_TERMS = ("mech", "elec") + LOSS_TERMS
@@ -121,7 +134,11 @@ class Absorber:
         self.kc, self.cc = p["k_c"], p["c_c"]
         self.KgG = p["K_gen"] * self.G
         self.stroke = p["stroke"]
-        self.h_max = p["h_max"]
+        # the belt mode at the lightest reflected mass (the fastest of the two directions)
+        m_min = min(self.M[True], self.M[False])
+        self.omega_b = math.sqrt(p["k_c"] / m_min)
+        zeta_b = p["c_c"] / (2.0 * math.sqrt(p["k_c"] * m_min))
+        self.h_max = min(p["h_max"], BELT_RESOLVE / self.omega_b) if zeta_b < 1.0 else p["h_max"]
         self.Ri = p["R_i"]
         self.Li = p["L_i"]
         self.stiff_hh = 0.5 * STIFF_PIECE * p["L_i"]

@@ -120,7 +120,9 @@ TABLE = [
                  ("extrapolated", "F is the mean extrapolated one step, 2 F_k - F_(k-1) (Jacobi hosts)"))),
     Param("h_max", 1.0e-3, "s", "largest internal substep",
           "numerics: the exact per-regime update is accurate at any step; this bounds regime lag;"
-          " bound: 1 us, 1e6 substeps per simulated second (a step may take at most 1e5 of them)",
+          " the absorber takes 2 / omega_b instead where a ringing belt mode omega_b = sqrt(k_c / M)"
+          " needs a shorter one (absorber.BELT_RESOLVE); bound: 1 us, 1e6 substeps per simulated"
+          " second (a step may take at most 1e5 substeps)",
           1.0e-6, 1.0),
     Param("h_warn", 2.0e-3, "s", "communication steps longer than this are warned about once; longer than"
           " 10 h_warn are refused",

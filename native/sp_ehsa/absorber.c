@@ -69,7 +69,12 @@ static void derive(Absorber *a) {
     a->cc = p->c_c;
     a->KgG = p->K_gen * a->G;
     a->stroke = p->stroke;
-    a->h_max = p->h_max;
+    {   /* the belt mode at the lightest reflected mass (absorber.BELT_RESOLVE) */
+        const double m_min = fmin(a->M[1], a->M[0]);
+        const double zeta_b = p->c_c / (2.0 * sqrt(p->k_c * m_min));
+        a->omega_b = sqrt(p->k_c / m_min);
+        a->h_max = zeta_b < 1.0 ? fmin(p->h_max, ABSORBER_BELT_RESOLVE / a->omega_b) : p->h_max;
+    }
     a->Ri = p->R_i;
     a->Li = p->L_i;
     a->stiff_hh = 0.5 * ABSORBER_STIFF_PIECE * p->L_i;

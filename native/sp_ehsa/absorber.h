@@ -62,6 +62,8 @@
 /* absorber.STIFF_EXCESS: ... where its trapezoid books more than this many times the
  * loop's power balance */
 #define ABSORBER_STIFF_EXCESS 2.0
+/* absorber.BELT_RESOLVE: a ringing belt mode caps the substep at this / omega_b */
+#define ABSORBER_BELT_RESOLVE 2.0
 
 /* regime codes, absorber._make_code: pol + 2 (band+1) + 6 fwd + 12 (cond+1) + 36 (bz+1) */
 #define ABSORBER_N_CODES 108
@@ -155,7 +157,8 @@ typedef struct {
     double kc, cc;          /* k_c, c_c */
     double KgG;             /* K_gen G */
     double stroke;
-    double h_max;
+    double h_max;           /* the internal substep: p.h_max, or BELT_RESOLVE / omega_b */
+    double omega_b;         /* belt mode sqrt(k_c / min M) [rad/s] */
     double Ri;              /* R_i */
     double Li;              /* L_i */
     double stiff_hh;        /* STIFF_PIECE L_i / 2 */

@@ -102,10 +102,10 @@ Status checkInputs(ModelInstance *comp, char *msg, size_t msg_size)
     return OK;
 }
 
-/* PhysicsSlave.substep: p["h_max"] */
+/* SpEhsa.substep: the absorber's internal substep (h_max, or shorter for the belt mode) */
 double modelSubstep(ModelInstance *comp)
 {
-    return M(a).p.h_max;
+    return M(a).h_max;
 }
 
 /* the envelope's entries whose bounds depend on the parameters or whose value is no
@@ -148,7 +148,7 @@ int modelCheckStep(ModelInstance *comp, double h, char *msg, size_t msg_size)
 int fastPathAccepts(ModelInstance *comp, double h)
 {
     const Absorber *a = &M(a);
-    const double h_fast = fmin(a->p.h_warn, 100000 * a->p.h_max);
+    const double h_fast = fmin(a->p.h_warn, 100000 * a->h_max);
     const double um = MODEL_V_MAX * a->G;
     const double sum = a->s.d + a->s.i + a->s.E[TERM_mech] + a->s.E[TERM_elec];
     if (!(0.0 < h && h <= h_fast))
