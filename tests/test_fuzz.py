@@ -191,10 +191,12 @@ def _ops(target):
 
 
 #: defects known in a build (its directory): each has a reproducer below, marked xfail
-#: (strict) for that build, and the drawn cases of the build do not report it (every
-#: other property still holds); when it is fixed the reproducer passes, which fails the
-#: test, and the entry goes
-KNOWN_DEFECTS = {}
+#: (strict) for that build; a call-sequence defect the runner knows by name
+#: (``fuzz_runner.run_case``'s ``known``) is not reported by the drawn cases of the build
+#: either (every other property still holds), a physics defect is, by any case meeting it.
+#: When one is fixed its reproducer passes, which fails the test, and the entry goes
+KNOWN_DEFECTS = {build: ("spehsa-stiff-belt-large-pulley",)
+                 for build in ("fmus", "fmus/native/fmi2", "fmus/native/fmi3")}
 
 #: start times of the experiment: mostly 0, sometimes another finite time, rarely NaN
 #: (refused by setupExperiment / enterInitializationMode)
@@ -319,6 +321,13 @@ REPRODUCERS = {
                                                        {"op": "step", "h": 5e-324}, {"op": "step", "h": 1e-3}]},
     # an in-range C_1 of 1e-12 F (R_1 C_1 = 1e-14 s) made the first 0.1 ms step endless
     "battery-C_1-1e-12": {"fmu": "BatteryCircuit", "params": {"C_1": 1e-12}, "ops": [{"op": "step", "h": 1e-4}]},
+    # the stiffest belt of the range with a large power pulley (k_c = 1e10 N/m, r_pp =
+    # 0.28 m, both in range) at the default h_max = 1 ms: the gear-loss book goes negative
+    # (E_gear = -5 mJ at v = 0.5 m/s) with status OK, and on a fast stroke sine E_elec +
+    # E_stored exceeds E_mech; h_max = 1e-5 s holds (KNOWN_DEFECTS)
+    "spehsa-stiff-belt-large-pulley": {"fmu": "SpEhsa", "params": {"k_c": 1e10, "r_pp": 0.28},
+                                       "ops": [{"op": "set", "values": {"v": 0.5}}, {"op": "step", "h": 1e-3},
+                                               {"op": "step", "h": 1e-3}]},
     # a doStep after terminate (FMI allows none) was taken with OK by the Python FMUs
     "step-after-terminate": {"fmu": "SpEhsa", "ops": [{"op": "step", "h": 1e-3}, {"op": "terminate"},
                                                       {"op": "step", "h": 1e-3}]},
