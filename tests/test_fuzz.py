@@ -195,8 +195,7 @@ def _ops(target):
 #: (``fuzz_runner.run_case``'s ``known``) is not reported by the drawn cases of the build
 #: either (every other property still holds), a physics defect is, by any case meeting it.
 #: When one is fixed its reproducer passes, which fails the test, and the entry goes
-KNOWN_DEFECTS = {build: ("spehsa-stiff-belt-large-pulley",)
-                 for build in ("fmus", "fmus/native/fmi2", "fmus/native/fmi3")}
+KNOWN_DEFECTS = {}
 
 #: start times of the experiment: mostly 0, sometimes another finite time, rarely NaN
 #: (refused by setupExperiment / enterInitializationMode)
@@ -324,7 +323,7 @@ REPRODUCERS = {
     # the stiffest belt of the range with a large power pulley (k_c = 1e10 N/m, r_pp =
     # 0.28 m, both in range) at the default h_max = 1 ms: the gear-loss book goes negative
     # (E_gear = -5 mJ at v = 0.5 m/s) with status OK, and on a fast stroke sine E_elec +
-    # E_stored exceeds E_mech; h_max = 1e-5 s holds (KNOWN_DEFECTS)
+    # E_stored exceeds E_mech; h_max = 1e-5 s held (the substep now resolves the belt mode)
     "spehsa-stiff-belt-large-pulley": {"fmu": "SpEhsa", "params": {"k_c": 1e10, "r_pp": 0.28},
                                        "ops": [{"op": "set", "values": {"v": 0.5}}, {"op": "step", "h": 1e-3},
                                                {"op": "step", "h": 1e-3}]},
