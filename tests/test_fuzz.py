@@ -33,8 +33,8 @@ the wrong type are refused, and terminate changes no output; FMI 3.0's doStep re
 and the FMU's time as lastSuccessfulTime; a restored state gives back the outputs it was
 taken with, and reset plus the same initialisation gives the first initialisation's outputs.
 
-`make test` runs a bounded, derandomized number of examples per FMU of each build (25,
-repeatable in CI); `make fuzz` (``SPEHSA_FUZZ_PROFILE=fuzz``, ``SPEHSA_FUZZ_EXAMPLES``,
+`make test` runs a bounded, derandomized number of examples per FMU of each build (25
+per Python FMU, 100 per native FMU, repeatable in CI); `make fuzz` (``SPEHSA_FUZZ_PROFILE=fuzz``, ``SPEHSA_FUZZ_EXAMPLES``,
 default 1000 per FMU) runs many more with random seeds and keeps failures in
 ``.hypothesis/``. A failure prints the case as JSON (with its build); ``python
 tests/fuzz_runner.py --replay 'CASE'`` reruns it. The explicit cases at the end are
@@ -62,6 +62,11 @@ else:  # CI: repeatable, bounded; no shrinking (each try is a child run), the ca
                         derandomize=True, database=None, suppress_health_check=list(HealthCheck),
                         print_blob=True, phases=[Phase.explicit, Phase.generate])
     TIMEOUT = 10.0  # CPU seconds of the child per case (a case takes well under 1 s)
+#: examples per native FMU in CI, unless SPEHSA_FUZZ_EXAMPLES says: a native case costs
+#: about a tenth of a Python one (no interpreter), and the first 25 derandomized examples
+#: are the simplest (a handful of steps in all), so 100 reach the state restores, blobs and
+#: sines for some 5 s per FMU
+NATIVE_CI_EXAMPLES = 100
 
 NAN, INF = float("nan"), float("inf")
 #: floats that break naive numerics
@@ -256,12 +261,20 @@ def test_step_output_faults():
     assert len(step_output_faults(DISCARD, dict(good, lastSuccessfulTime=1.5), 1.0, 1.001)) == 1
 
 
+def _settings(target):
+    """The hypothesis settings of one FMU: SETTINGS, with NATIVE_CI_EXAMPLES for a native
+    FMU in CI."""
+    if PROFILE == "fuzz" or "SPEHSA_FUZZ_EXAMPLES" in os.environ or _pythonfmu(target):
+        return SETTINGS
+    return settings(SETTINGS, max_examples=NATIVE_CI_EXAMPLES)
+
+
 @pytest.mark.parametrize("target", TARGETS, ids=_target_id)
 def test_fuzz(pool, target):
     """Every drawn case of this FMU (of either FMI version) keeps the host alive and every
     property of fuzz_runner holds (see the module docstring)."""
 
-    @SETTINGS
+    @_settings(target)
     @given(cases(target))
     def check(case):
         pool.check(case)
