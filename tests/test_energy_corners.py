@@ -215,6 +215,28 @@ def test_the_paper_parameter_sets_keep_h_max():
             assert a.omega_b * a.p["h_max"] < 0.6 * BELT_RESOLVE and a.h_max == a.p["h_max"]
 
 
+@pytest.mark.parametrize("p, v0", [({"K_gen": 1.0, "K_i": 1.0, "r_pp": 0.001}, 0.0628),
+                                   ({"K_gen": 0.3, "K_i": 0.3}, 0.5), ({"K_gen": 0.3, "K_i": 0.3, "load_mode": 1}, 0.5),
+                                   ({"K_gen": 0.3, "K_i": 0.3, "load_mode": 2}, 0.5), ({}, 0.5)])
+def test_a_moving_start_with_a_strong_generator_creates_nothing(p, v0):
+    """A start at a stroke speed (the rotor at it, the belt slack, the current at its
+    quasi-static value) with a strong generator: the rotor is braked within a sliver of
+    the first piece, where the trapezoids of i^2 and of e i booked R h/2 i0^2 (51 J
+    delivered for 8 J released at K_gen = K_i = 1, r_pp = 1 mm; 0.06 J beyond the work
+    at K = 0.3, 0.5 m/s). Such a piece now books its exact dissipation (the work less
+    the energy stored): nothing from nothing after any step, the audit within 1 % after
+    the first steps, and the paper's parameters unchanged (their pieces never deliver
+    more than they dissipate)."""
+    a = Absorber(dict(DEFAULTS, **p))
+    a.start(0.02, v0, 5.0, 12.0)
+    for k in range(20):
+        a.step(0.02 + v0 * k * 1e-3, v0, 5.0, 12.0, 1e-3)
+        excess, residual, scale = books(a)
+        assert excess <= ENERGY_RTOL * scale + ENERGY_ATOL, (k, excess, scale)
+    assert abs(residual) <= 1e-2 * scale, (residual, scale)
+    assert a.E_elec > 0.0
+
+
 # ------------------------------------------------------------------ BatteryCircuit
 _BATTERY = [p for p in BATTERY_TABLE if p.kind == "real"]
 

@@ -234,6 +234,10 @@ def _spehsa_cases():
         "bridge, current ringing through zero": ({"load_mode": 2, "K_gen": 0.3, "K_i": 0.3, "R_i": 0.01},
                                                  _stroke_sine(0.003, 30.0), 5.0, 48.0, 1000,
                                                  lambda r: r["E_elec"][-1] > 100.0),
+        # a strong generator from a moving start (0.5 m/s): the first piece books its exact
+        # dissipation (the trapezoids over the rotor's braking transient booked more)
+        "strong generator, moving start": ({"load_mode": 0, "K_gen": 0.3, "K_i": 0.3}, _stroke_sine(0.01, 8.0), 5.0,
+                                           12.0, 300, lambda r: r["E_elec"][-1] > 0.1),
         # a stiff belt on a large pulley: the belt mode caps the substep (omega_b h_max = 55)
         "stiff belt, large pulley": ({"load_mode": 1, "k_c": 1e9, "r_pp": 0.1}, _stroke_sine(0.01, 2.0), 5.0, 12.0,
                                      300, lambda r: r["E_elec"][-1] > 0.01),

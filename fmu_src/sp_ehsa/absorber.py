@@ -83,11 +83,13 @@ class Update:
     coefficients of the piece's energy booking, premultiplied as the booking would
     (same rounding): ``half_dM`` = (M - M0)/2, ``df_hh`` = (B/G - 1) h/2, the friction
     line ``cf``, ``t0``, the loop resistance ``R`` and ``R_ext`` = R - R_i, ``cc_hh`` =
-    c_c h/2, ``hh`` = h/2; the bridge's conduction ``cond`` and the belt ``contact``.
+    c_c h/2, ``hh`` = h/2; the bridge's conduction ``cond`` and the belt ``contact``;
+    ``half_k`` = k_c/2 in contact (else 0) and ``delta`` the backlash offset of the
+    spring, for the piece's stored energy.
     """
 
     __slots__ = ("d_row", "u_row", "i_row", "imp_row", "half_dM", "df_hh", "cf", "t0", "R", "cond",
-                 "contact", "R_ext", "cc_hh", "hh")
+                 "contact", "R_ext", "cc_hh", "hh", "half_k", "delta")
 
     def __init__(self, **fields):
         for name in self.__slots__:
@@ -142,6 +144,8 @@ class Absorber:
         self.Ri = p["R_i"]
         self.Li = p["L_i"]
         self.stiff_hh = 0.5 * STIFF_PIECE * p["L_i"]
+        self.half_M0 = 0.5 * self.M0
+        self.half_Li = 0.5 * p["L_i"]
         self.dK = p["K_i"] - p["K_gen"]
         self.has_fric = p["T_cu"] != 0.0 or p["f_vi"] != 0.0
         self.output_mode = int(p["output_mode"])
@@ -336,7 +340,7 @@ class Absorber:
         return Update(d_row=rows[0], u_row=rows[1], i_row=rows[2], imp_row=imp,
                       half_dM=(self.M[key[2]] - self.M0) * 0.5, df_hh=(self.B[key[2]] / self.G - 1.0) * hh,
                       cf=cf, t0=t0, R=R, cond=key[3], contact=key[4] != 0, R_ext=R - self.Ri,
-                      cc_hh=self.cc * hh, hh=hh)
+                      cc_hh=self.cc * hh, hh=hh, half_k=0.5 * k, delta=delta)
 
     def _table(self, h):
         """The cache of update matrices for step h (and the current R_load in mode 1)."""
@@ -472,25 +476,24 @@ class Absorber:
             self._advance(0.5 * h, depth + 1)
             self._advance(0.5 * h, depth + 1)
             return
-        self._impulse += imp[0] * d + imp[1] * u + imp[2] * i + imp[3] * v + ki
+        dimp = imp[0] * d + imp[1] * u + imp[2] * i + imp[3] * v + ki
+        self._impulse += dimp
         self.d, self.u, self.i = d1, u1, i1
         # --- energy of the piece
         G = self.G
         w0, w1 = G * u, G * u1
         cf, t0, hh = upd.cf, upd.t0, upd.hh
         tf0, tf1 = cf * w0 + t0, cf * w1 + t0
-        if self.has_fric:
-            self.E_fric += hh * (tf0 * w0 + tf1 * w1)
+        e_fric = hh * (tf0 * w0 + tf1 * w1) if self.has_fric else 0.0
         Ki = self.Ki
-        self.E_gear += upd.half_dM * (u1 * u1 - u * u) + upd.df_hh * ((Ki * i + tf0) * w0 + (Ki * i1 + tf1) * w1)
-        if self.dK != 0.0:
-            self.E_machine += self.dK * hh * (w0 * i + w1 * i1)
+        e_gear = upd.half_dM * (u1 * u1 - u * u) + upd.df_hh * ((Ki * i + tf0) * w0 + (Ki * i1 + tf1) * w1)
+        e_machine = self.dK * hh * (w0 * i + w1 * i1) if self.dK != 0.0 else 0.0
         ii = hh * (i * i + i1 * i1)
         if mode2:
             ai = hh * (abs(i) + abs(i1))
-            self.E_copper += upd.R * ii
-            self.E_diode += self.Vd * ai
-            self.E_elec += self.v_bus * ai
+            e_copper = upd.R * ii
+            e_diode = self.Vd * ai
+            e_elec = self.v_bus * ai
             self.P_elec_inst = self.v_bus * abs(i1)
         else:
             R, R_ext = upd.R, upd.R_ext
@@ -509,12 +512,53 @@ class Absorber:
                 eR = self.KgG * hh * (u * i + u1 * i1) + 0.5 * self.Li * (i * i - i1 * i1)
                 if R * ii > STIFF_EXCESS * eR:
                     ii = eR / R if eR > 0.0 else 0.0
-            self.E_copper += self.Ri * ii
-            self.E_elec += R_ext * ii
+            e_copper = self.Ri * ii
+            e_elec = R_ext * ii
+            e_diode = 0.0
             self.P_elec_inst = R_ext * i1 * i1
         if upd.contact:
             s0, s1 = v - u, v - u1
-            self.E_belt += upd.cc_hh * (s0 * s0 + s1 * s1)
+            e_belt = upd.cc_hh * (s0 * s0 + s1 * s1)
+            de0, de1 = d - upd.delta, d1 - upd.delta
+            spring = upd.half_k * (de1 * de1 - de0 * de0)
+        else:
+            e_belt = spring = 0.0
+        # the piece's dissipation, exact for the linear regime: the work at the clamp less
+        # what the rotor, the belt spring and the inductance stored. No piece can deliver
+        # more than that; trapezoids over a piece that a transient spans do (a rotor
+        # started at the stroke speed and braked by a strong generator within a sliver
+        # of the piece: 51 J delivered for 8 J released at K_gen = K_i = 1, r_pp = 1 mm).
+        # There every book of the piece is scaled by one factor to the exact dissipation.
+        # A smooth piece delivers 80-90 % of it (measured: never above it in modes 0-2 at
+        # 1-4 ms steps) and keeps its trapezoids
+        dissipated = v * dimp - (self.half_M0 * (u1 * u1 - u * u) + spring + self.half_Li * (i1 * i1 - i * i))
+        if e_elec > dissipated and e_elec > 0.0:
+            booked = e_fric + e_gear + e_machine + e_copper + e_elec + e_diode + e_belt
+            if dissipated > 0.0:
+                k = dissipated / booked if booked > dissipated else 1.0
+            else:
+                # nothing dissipated: with efficiency by power flow nothing is delivered;
+                # the paper's 1/eta-always convention books gear gains here (its own
+                # energy from nothing, kept as it is: tests/test_sp_ehsa_physics.py)
+                k = 0.0 if self.use_direction else 1.0
+            e_fric *= k
+            e_gear *= k
+            e_machine *= k
+            e_copper *= k
+            e_elec *= k
+            e_diode *= k
+            e_belt *= k
+        if self.has_fric:
+            self.E_fric += e_fric
+        self.E_gear += e_gear
+        if self.dK != 0.0:
+            self.E_machine += e_machine
+        self.E_copper += e_copper
+        self.E_elec += e_elec
+        if mode2:
+            self.E_diode += e_diode
+        if upd.contact:
+            self.E_belt += e_belt
 
     # ------------------------------------------------------------------ outputs
     def stored_energy(self):

@@ -78,6 +78,8 @@ static void derive(Absorber *a) {
     a->Ri = p->R_i;
     a->Li = p->L_i;
     a->stiff_hh = 0.5 * ABSORBER_STIFF_PIECE * p->L_i;
+    a->half_M0 = 0.5 * a->M0;
+    a->half_Li = 0.5 * p->L_i;
     a->dK = p->K_i - p->K_gen;
     a->has_fric = p->T_cu != 0.0 || p->f_vi != 0.0;
     a->output_mode = p->output_mode;
@@ -333,6 +335,8 @@ static int make_update(const Absorber *a, int code, double R_load, double h, Abs
     up->RmRi = R - a->Ri;
     up->cchh = a->cc * hh;
     up->hh = hh;
+    up->half_k = 0.5 * k;
+    up->delta = delta;
     for (r = 0; r < 3; r++) {
         for (j = 0; j < n; j++) {
             if (!isfinite(up->P[r][j])) {
@@ -410,7 +414,8 @@ static int advance(Absorber *a, double h, int depth, int switched, double *impul
     AbsorberState *s = &a->s;
     const AbsorberUpdate *up;
     const double *P0, *P1, *P2, *imp;
-    double v, d, u, i, k0, k1, k2, ki, d1, u1, i1, G, w0, w1, tf0, tf1, Ki, ii, hh;
+    double v, d, u, i, k0, k1, k2, ki, d1, u1, i1, G, w0, w1, tf0, tf1, Ki, ii, hh, dimp;
+    double e_fric, e_gear, e_machine, e_copper, e_elec, e_diode, e_belt, spring, dissipated;
     int code, blocked, mode2 = a->mode == 2;
     if (switched && depth < ABSORBER_MAX_DEPTH) {
         if (advance(a, 0.5 * h, depth + 1, 1, impulse) != 0) {
@@ -458,7 +463,8 @@ static int advance(Absorber *a, double h, int depth, int switched, double *impul
         }
         return advance(a, 0.5 * h, depth + 1, 0, impulse);
     }
-    *impulse += imp[0] * d + imp[1] * u + imp[2] * i + imp[3] * v + ki;
+    dimp = imp[0] * d + imp[1] * u + imp[2] * i + imp[3] * v + ki;
+    *impulse += dimp;
     s->d = d1;
     s->u = u1;
     s->i = i1;
@@ -468,20 +474,16 @@ static int advance(Absorber *a, double h, int depth, int switched, double *impul
     w1 = G * u1;
     tf0 = up->cf * w0 + up->t0;
     tf1 = up->cf * w1 + up->t0;
-    if (a->has_fric) {
-        s->E[TERM_fric] += hh * (tf0 * w0 + tf1 * w1);
-    }
+    e_fric = a->has_fric ? hh * (tf0 * w0 + tf1 * w1) : 0.0;
     Ki = a->Ki;
-    s->E[TERM_gear] += up->hdM * (u1 * u1 - u * u) + up->dfhh * ((Ki * i + tf0) * w0 + (Ki * i1 + tf1) * w1);
-    if (a->dK != 0.0) {
-        s->E[TERM_machine] += a->dK * hh * (w0 * i + w1 * i1);
-    }
+    e_gear = up->hdM * (u1 * u1 - u * u) + up->dfhh * ((Ki * i + tf0) * w0 + (Ki * i1 + tf1) * w1);
+    e_machine = a->dK != 0.0 ? a->dK * hh * (w0 * i + w1 * i1) : 0.0;
     ii = hh * (i * i + i1 * i1);
     if (mode2) {
         double ai = hh * (fabs(i) + fabs(i1));
-        s->E[TERM_copper] += up->R * ii;
-        s->E[TERM_diode] += a->Vd * ai;
-        s->E[TERM_elec] += s->v_bus * ai;
+        e_copper = up->R * ii;
+        e_diode = a->Vd * ai;
+        e_elec = s->v_bus * ai;
         s->P_elec_inst = s->v_bus * fabs(i1);
     } else {
         if (up->R * hh > a->stiff_hh) {
@@ -494,13 +496,51 @@ static int advance(Absorber *a, double h, int depth, int switched, double *impul
                 ii = eR > 0.0 ? eR / up->R : 0.0;
             }
         }
-        s->E[TERM_copper] += a->Ri * ii;
-        s->E[TERM_elec] += up->RmRi * ii;
+        e_copper = a->Ri * ii;
+        e_elec = up->RmRi * ii;
+        e_diode = 0.0;
         s->P_elec_inst = up->RmRi * i1 * i1;
     }
     if (up->contact) {
-        double s0 = v - u, s1 = v - u1;
-        s->E[TERM_belt] += up->cchh * (s0 * s0 + s1 * s1);
+        double s0 = v - u, s1 = v - u1, de0 = d - up->delta, de1 = d1 - up->delta;
+        e_belt = up->cchh * (s0 * s0 + s1 * s1);
+        spring = up->half_k * (de1 * de1 - de0 * de0);
+    } else {
+        e_belt = spring = 0.0;
+    }
+    /* no piece delivers more than it dissipated (exact: the work at the clamp less what
+     * the rotor, the belt spring and the inductance stored); where its trapezoids do (a
+     * transient spanning the piece), every book is scaled to it (absorber._advance) */
+    dissipated = v * dimp - (a->half_M0 * (u1 * u1 - u * u) + spring + a->half_Li * (i1 * i1 - i * i));
+    if (e_elec > dissipated && e_elec > 0.0) {
+        double booked = e_fric + e_gear + e_machine + e_copper + e_elec + e_diode + e_belt, k;
+        if (dissipated > 0.0) {
+            k = booked > dissipated ? dissipated / booked : 1.0;
+        } else {
+            k = a->use_direction ? 0.0 : 1.0;
+        }
+        e_fric *= k;
+        e_gear *= k;
+        e_machine *= k;
+        e_copper *= k;
+        e_elec *= k;
+        e_diode *= k;
+        e_belt *= k;
+    }
+    if (a->has_fric) {
+        s->E[TERM_fric] += e_fric;
+    }
+    s->E[TERM_gear] += e_gear;
+    if (a->dK != 0.0) {
+        s->E[TERM_machine] += e_machine;
+    }
+    s->E[TERM_copper] += e_copper;
+    s->E[TERM_elec] += e_elec;
+    if (mode2) {
+        s->E[TERM_diode] += e_diode;
+    }
+    if (up->contact) {
+        s->E[TERM_belt] += e_belt;
     }
     return 0;
 }

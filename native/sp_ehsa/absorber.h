@@ -117,6 +117,8 @@ typedef struct {
     double RmRi;            /* R - R_i */
     double cchh;            /* c_c h/2 */
     double hh;              /* h/2 */
+    double half_k;          /* k_c / 2 in contact, else 0 */
+    double delta;           /* bz backlash/2: the spring's offset */
     int cond;               /* bridge conduction (-1, 0, 1) */
     int contact;            /* belt in contact (bz != 0) */
 } AbsorberUpdate;
@@ -162,6 +164,7 @@ typedef struct {
     double Ri;              /* R_i */
     double Li;              /* L_i */
     double stiff_hh;        /* STIFF_PIECE L_i / 2 */
+    double half_M0, half_Li; /* M0 / 2, L_i / 2 */
     double dK;              /* K_i - K_gen */
     double Ki;              /* K_i */
     AbsorberState s;
