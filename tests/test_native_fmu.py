@@ -26,6 +26,7 @@ against the Python FMUs and against what a user of a C FMU expects.
 """
 
 import atexit
+import ctypes
 import json
 import math
 import os
@@ -962,6 +963,108 @@ def test_foreign_or_damaged_state_is_refused(model):
     a2.step(0.0, 1e-3)
     a2.free()
     a3.free()
+
+
+def _state_calls(h):
+    """(get a new state, set, free, the FMI call name of set/get/free) of the host's FMI version"""
+    f = h.fmu
+    if h.fmi == 2:
+        return f.getFMUstate, f.setFMUstate, f.freeFMUstate, ("fmi2SetFMUstate", "fmi2GetFMUstate",
+                                                               "fmi2FreeFMUstate")
+    return f.getFMUState, f.setFMUState, f.freeFMUState, ("fmi3SetFMUState", "fmi3GetFMUState",
+                                                          "fmi3FreeFMUState")
+
+
+def _get_into(h, state):
+    """getFMUstate with ``state`` (a pointer) to reuse"""
+    if h.fmi == 2:
+        h.fmu.fmi2GetFMUstate(h.fmu.component, ctypes.byref(state))
+    else:
+        h.fmu.fmi3GetFMUState(h.fmu.component, ctypes.byref(state))
+
+
+def _stepped(model, fmi, name, k1=20):
+    """an instance of model after k1 steps of its STATE_RUNS run"""
+    h = Host(model, fmi, name=name)
+    h.init(**STATE_RUNS[model]["init"])
+    _drive(h, 0, k1, model)
+    return h
+
+
+#: (the state's maker, the instance it is handed to)
+FOREIGN_PAIRS = [("SpEhsa", "BatteryCircuit"), ("BatteryCircuit", "SpEhsa")]
+
+
+@pytest.mark.parametrize("maker,target", FOREIGN_PAIRS, ids=["SpEhsa-into-BatteryCircuit",
+                                                             "BatteryCircuit-into-SpEhsa"])
+def test_another_fmus_state_pointer_is_refused(maker, target, fmi):
+    """An in-memory FMU state of the other native FMU handed to setFMUstate, to
+    getFMUstate as the state to reuse, and to freeFMUstate is refused before any of it
+    is read past its header (Error, one log line naming the call and whose state it
+    is): the instance keeps its outputs and its serialised state bit for bit and steps
+    on as an instance that never saw the pointer; the state is not written, not freed,
+    and its maker can still restore it (a 76 kB SpEhsa state written into a 20 kB
+    BatteryCircuit one was heap corruption, a BatteryCircuit state set into SpEhsa an
+    instance asking for -inf substeps)."""
+    a = _stepped(maker, fmi, "a")
+    b = _stepped(target, fmi, "b")
+    ref = _stepped(target, fmi, "ref")
+    get_a, set_a, free_a, _ = _state_calls(a)
+    _, set_b, free_b, (set_name, get_name, free_name) = _state_calls(b)
+    s = get_a()
+    a_blob = bytes((a.fmu.serializeFMUstate if fmi == 2 else a.fmu.serializeFMUState)(s))
+    outs, blob = b.get_many(STATE_RUNS[target]["outs"]), _blob(b)
+    whose = f"the FMU state was made by model '{maker}', not {target}; "
+    cases = [
+        (lambda: set_b(s), f"{set_name} refused: {whose}the instance is unchanged"),
+        (lambda: free_b(s), f"{free_name} refused: {whose}it is not freed"),
+    ]
+    for call, message in cases:
+        b.log.clear()
+        with pytest.raises(FMICallException) as e:
+            call()
+        assert _status(e) == 3 and b.messages() == [message], b.messages()
+        assert b.get_many(STATE_RUNS[target]["outs"]) == outs and _blob(b) == blob
+    b.log.clear()
+    reused = type(s)(s.value)
+    with pytest.raises(FMICallException) as e:
+        _get_into(b, reused)
+    assert _status(e) == 3 and reused.value == s.value
+    assert b.messages() == [f"{get_name} refused: {whose}the state to reuse and the instance are unchanged"]
+    assert b.get_many(STATE_RUNS[target]["outs"]) == outs and _blob(b) == blob
+    assert _drive(b, 20, 30, target) == _drive(ref, 20, 30, target)
+    # the maker's state is intact: restored, it gives its blob; freed by its maker
+    _drive(a, 20, 25, maker)
+    set_a(s)
+    assert _blob(a) == a_blob
+    free_a(s)
+    assert not s.value
+    for h in (a, b, ref):
+        h.free()
+
+
+def test_a_python_fmus_state_pointer_is_refused(fmi):
+    """A pythonfmu FMU's state (a pointer to a Python object) handed to the native
+    SpEhsa's setFMUstate is refused on its first bytes; the instance is unchanged and
+    steps on (it was accepted, and once crashed the host)."""
+    py = Host("SpEhsa", 2, logging_on=True, path=FMUS / "SpEhsa.fmu")
+    py.init()
+    s = py.fmu.getFMUstate()
+    b = _stepped("SpEhsa", fmi, "b")
+    ref = _stepped("SpEhsa", fmi, "ref")
+    _, set_b, _, (set_name, _, _) = _state_calls(b)
+    outs, blob = b.get_many(STATE_RUNS["SpEhsa"]["outs"]), _blob(b)
+    with pytest.raises(FMICallException) as e:
+        set_b(type(s)(s.value) if fmi == 2 else ctypes.c_void_p(s.value))
+    assert _status(e) == 3
+    assert b.messages() == [f"{set_name} refused: the FMU state was not made by this FMU (it does not start with"
+                            " SPEHSAst: another FMU's state, a freed one or no state at all); the instance is"
+                            " unchanged"], b.messages()
+    assert b.get_many(STATE_RUNS["SpEhsa"]["outs"]) == outs and _blob(b) == blob
+    assert _drive(b, 20, 30, "SpEhsa") == _drive(ref, 20, 30, "SpEhsa")
+    py.fmu.freeFMUstate(s)
+    for h in (b, ref, py):
+        h.free()
 
 
 # ------------------------------------------------------------------ no Python, platforms

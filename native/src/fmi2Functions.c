@@ -235,19 +235,19 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
     CHECK("fmi2GetFMUstate", AFTER_INSTANTIATE);
     NOT_NULL("fmi2GetFMUstate", FMUstate);
-    return (fmi2Status)getState(S, FMUstate);
+    return (fmi2Status)getState(S, "fmi2GetFMUstate", FMUstate);
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
     CHECK("fmi2SetFMUstate", AFTER_INSTANTIATE);
-    return (fmi2Status)setState(S, FMUstate);
+    return (fmi2Status)setState(S, "fmi2SetFMUstate", FMUstate);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
     CHECK("fmi2FreeFMUstate", AFTER_INSTANTIATE);
-    return (fmi2Status)freeState(S, FMUstate);
+    return (fmi2Status)freeState(S, "fmi2FreeFMUstate", FMUstate);
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
@@ -262,7 +262,8 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, si
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size)
 {
     CHECK("fmi2SerializeFMUstate", AFTER_INSTANTIATE);
-    return (fmi2Status)serializeState(S, FMUstate, (unsigned char *)serializedState, size);
+    return (fmi2Status)serializeState(S, "fmi2SerializeFMUstate", FMUstate,
+                                      (unsigned char *)serializedState, size);
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,

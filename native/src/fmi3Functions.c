@@ -289,19 +289,19 @@ fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
 {
     CHECK("fmi3GetFMUState", AFTER_INSTANTIATE);
     NOT_NULL("fmi3GetFMUState", FMUState);
-    return (fmi3Status)getState(S, FMUState);
+    return (fmi3Status)getState(S, "fmi3GetFMUState", FMUState);
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
 {
     CHECK("fmi3SetFMUState", AFTER_INSTANTIATE);
-    return (fmi3Status)setState(S, FMUState);
+    return (fmi3Status)setState(S, "fmi3SetFMUState", FMUState);
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
 {
     CHECK("fmi3FreeFMUState", AFTER_INSTANTIATE);
-    return (fmi3Status)freeState(S, FMUState);
+    return (fmi3Status)freeState(S, "fmi3FreeFMUState", FMUState);
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
@@ -316,7 +316,8 @@ fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, f
                                  size_t size)
 {
     CHECK("fmi3SerializeFMUState", AFTER_INSTANTIATE);
-    return (fmi3Status)serializeState(S, FMUState, (unsigned char *)serializedState, size);
+    return (fmi3Status)serializeState(S, "fmi3SerializeFMUState", FMUState,
+                                      (unsigned char *)serializedState, size);
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,

@@ -666,27 +666,109 @@ static uint64_t fnv1a(const unsigned char *p, size_t n)
     return h;
 }
 
-Status getState(ModelInstance *comp, void **state)
+/* An FMU state in memory: a header checked before anything of the state is read or
+ * written, then the SavedState. A host may hand any pointer to setFMUstate,
+ * getFMUstate (a state to reuse), serializeFMUstate and freeFMUstate: another FMU's
+ * state, a Python FMU's object, a freed state. The magic word comes first, so that
+ * only the first 8 bytes of a foreign object are read; every native FMU of this
+ * project shares this header layout, so once the magic matches, the model name, the
+ * GUID and the size can be read to say whose state it is. Only the SavedState is
+ * serialised (the blob format does not depend on this header). */
+#define LIVE_MAGIC "SPEHSAst"     /* 8 bytes, no NUL */
+#define LIVE_DEAD "SPEHSAfr"      /* written over the magic when a state is freed */
+typedef struct {
+    char magic[8];                      /* LIVE_MAGIC */
+    uint64_t size;                      /* sizeof(StateBox) of the FMU that made it */
+    char model[H_GUID - H_MODEL];       /* MODEL_NAME */
+    char guid[H_CHECK - H_GUID];        /* MODEL_GUID */
+    SavedState saved;
+} StateBox;
+
+/* a StateBox of this model and build, initialised (the payload not) */
+static StateBox *newBox(void)
 {
-    SavedState *s = *state ? (SavedState *)*state : (SavedState *)malloc(sizeof *s);
-    if (s == NULL) {
-        logMessage(comp, Error, "getFMUState: out of memory (%lu bytes)", (unsigned long)sizeof *s);
+    StateBox *b = (StateBox *)malloc(sizeof *b);
+    if (b != NULL) {
+        memset(b, 0, offsetof(StateBox, saved));
+        memcpy(b->magic, LIVE_MAGIC, sizeof b->magic);
+        b->size = sizeof *b;
+        strncpy(b->model, MODEL_NAME, sizeof b->model - 1);
+        strncpy(b->guid, MODEL_GUID, sizeof b->guid - 1);
+    }
+    return b;
+}
+
+/* 1 if state is a state this FMU (model and build) made, else 0 after logging why,
+ * f the call refused and what happens to it (e.g. "the instance is unchanged") */
+static int ownState(ModelInstance *comp, const char *f, const void *state, const char *unchanged)
+{
+    const StateBox *b = (const StateBox *)state;
+    char model[sizeof b->model], guid[sizeof b->guid];
+
+    if (memcmp(b->magic, LIVE_MAGIC, sizeof b->magic) != 0) {
+        logMessage(comp, Error, "%s refused: the FMU state was not made by this FMU (it does not start with"
+                   " %s: another FMU's state, a freed one or no state at all); %s", f, LIVE_MAGIC, unchanged);
+        return 0;
+    }
+    memcpy(model, b->model, sizeof model);
+    model[sizeof model - 1] = '\0';
+    memcpy(guid, b->guid, sizeof guid);
+    guid[sizeof guid - 1] = '\0';
+    if (strcmp(model, MODEL_NAME) != 0) {
+        logMessage(comp, Error, "%s refused: the FMU state was made by model '%s', not %s; %s", f, model,
+                   MODEL_NAME, unchanged);
+        return 0;
+    }
+    if (strcmp(guid, MODEL_GUID) != 0) {
+        logMessage(comp, Error, "%s refused: the FMU state was made by a different build of %s (guid '%s', this"
+                   " FMU '%s'); %s", f, MODEL_NAME, guid, MODEL_GUID, unchanged);
+        return 0;
+    }
+    if (b->size != sizeof *b) {
+        logMessage(comp, Error, "%s refused: the FMU state has %lu bytes, a state of this FMU has %lu; %s", f,
+                   (unsigned long)b->size, (unsigned long)sizeof *b, unchanged);
+        return 0;
+    }
+    return 1;
+}
+
+static int validInstanceState(int s)
+{
+    return s == Instantiated || s == InitializationMode || s == StepMode || s == Terminated;
+}
+
+Status getState(ModelInstance *comp, const char *f, void **state)
+{
+    StateBox *b;
+    if (*state != NULL && !ownState(comp, f, *state, "the state to reuse and the instance are unchanged"))
+        return Error;
+    b = *state ? (StateBox *)*state : newBox();
+    if (b == NULL) {
+        logMessage(comp, Error, "%s: out of memory (%lu bytes)", f, (unsigned long)sizeof *b);
         return Error;
     }
-    memset(s, 0, sizeof *s);   /* padding too, so serialised states compare */
-    s->state = (int)comp->state;
-    s->startTime = comp->startTime;
-    s->time = comp->time;
-    memcpy(&s->modelData, &comp->modelData, sizeof s->modelData);
-    *state = s;
+    memset(&b->saved, 0, sizeof b->saved);   /* padding too, so serialised states compare */
+    b->saved.state = (int)comp->state;
+    b->saved.startTime = comp->startTime;
+    b->saved.time = comp->time;
+    memcpy(&b->saved.modelData, &comp->modelData, sizeof b->saved.modelData);
+    *state = b;
     return OK;
 }
 
-Status setState(ModelInstance *comp, const void *state)
+Status setState(ModelInstance *comp, const char *f, const void *state)
 {
-    const SavedState *s = (const SavedState *)state;
-    if (s == NULL) {
-        logMessage(comp, Error, "setFMUState: the FMU state is NULL");
+    const SavedState *s;
+    if (state == NULL) {
+        logMessage(comp, Error, "%s refused: the FMU state is NULL; the instance is unchanged", f);
+        return Error;
+    }
+    if (!ownState(comp, f, state, "the instance is unchanged"))
+        return Error;
+    s = &((const StateBox *)state)->saved;
+    if (!validInstanceState(s->state)) {
+        logMessage(comp, Error, "%s refused: the FMU state holds no valid instance state (%d); the instance is"
+                   " unchanged", f, s->state);
         return Error;
     }
     comp->state = (ModelState)s->state;
@@ -696,13 +778,16 @@ Status setState(ModelInstance *comp, const void *state)
     return OK;
 }
 
-Status freeState(ModelInstance *comp, void **state)
+Status freeState(ModelInstance *comp, const char *f, void **state)
 {
-    (void)comp;
-    if (state != NULL) {
-        free(*state);
-        *state = NULL;
-    }
+    if (state == NULL || *state == NULL)
+        return OK;
+    if (!ownState(comp, f, *state, "it is not freed"))
+        return Error;
+    /* a freed state handed back by mistake is refused while its memory is not reused */
+    memcpy(((StateBox *)*state)->magic, LIVE_DEAD, sizeof LIVE_DEAD - 1);
+    free(*state);
+    *state = NULL;
     return OK;
 }
 
@@ -727,17 +812,20 @@ static uint64_t get64(const unsigned char *p)
     return x;
 }
 
-Status serializeState(ModelInstance *comp, const void *state, unsigned char *out, size_t size)
+Status serializeState(ModelInstance *comp, const char *f, const void *state, unsigned char *out, size_t size)
 {
     if (state == NULL || out == NULL) {
-        logMessage(comp, Error, "serializeFMUState: the FMU state or the buffer is NULL");
+        logMessage(comp, Error, "%s refused: the FMU state or the buffer is NULL", f);
         return Error;
     }
+    if (!ownState(comp, f, state, "the buffer is unchanged"))
+        return Error;
     if (size < serializedStateSize()) {
-        logMessage(comp, Error, "serializeFMUState: the buffer holds %lu bytes, the state needs %lu",
+        logMessage(comp, Error, "%s refused: the buffer holds %lu bytes, the state needs %lu", f,
                    (unsigned long)size, (unsigned long)serializedStateSize());
         return Error;
     }
+    state = &((const StateBox *)state)->saved;
     memset(out, 0, HEADER_SIZE);
     memcpy(out + H_MAGIC, STATE_MAGIC, sizeof STATE_MAGIC - 1);
     out[H_FORMAT] = (unsigned char)STATE_FORMAT;
@@ -752,7 +840,7 @@ Status serializeState(ModelInstance *comp, const void *state, unsigned char *out
 
 Status deserializeState(ModelInstance *comp, const unsigned char *in, size_t size, void **state)
 {
-    SavedState *s;
+    StateBox *b;
     int saved;
     const char *f = "deSerializeFMUstate refused";
     char model[H_GUID - H_MODEL], guid[H_CHECK - H_GUID];
@@ -790,29 +878,32 @@ Status deserializeState(ModelInstance *comp, const unsigned char *in, size_t siz
                    " '%s'); the instance is unchanged", f, MODEL_NAME, guid, MODEL_GUID);
         return Error;
     }
-    if (get64(in + H_PAYLOAD) != sizeof *s || size != serializedStateSize()) {
+    if (get64(in + H_PAYLOAD) != sizeof(SavedState) || size != serializedStateSize()) {
         logMessage(comp, Error, "%s: the state blob has %lu bytes, a state of this FMU has %lu; the instance"
                    " is unchanged", f, (unsigned long)size, (unsigned long)serializedStateSize());
         return Error;
     }
-    if (get64(in + H_CHECK) != fnv1a(in + HEADER_SIZE, sizeof *s)) {
+    if (get64(in + H_CHECK) != fnv1a(in + HEADER_SIZE, sizeof(SavedState))) {
         logMessage(comp, Error, "%s: the state blob's checksum does not match (the bytes were changed); the"
                    " instance is unchanged", f);
         return Error;
     }
     memcpy(&saved, in + HEADER_SIZE + offsetof(SavedState, state), sizeof saved);
-    if (saved != Instantiated && saved != InitializationMode && saved != StepMode && saved != Terminated) {
+    if (!validInstanceState(saved)) {
         logMessage(comp, Error, "%s: the state blob holds no valid instance state (%d); the instance is"
                    " unchanged", f, saved);
         return Error;
     }
+    if (*state != NULL && !ownState(comp, "deSerializeFMUstate", *state,
+                                    "the state to reuse and the instance are unchanged"))
+        return Error;
     /* on the heap, not the stack: a state is as large as ModelData (75 kB for SpEhsa) */
-    if ((s = *state != NULL ? (SavedState *)*state : (SavedState *)malloc(sizeof *s)) == NULL) {
-        logMessage(comp, Error, "%s: out of memory (%lu bytes)", f, (unsigned long)sizeof *s);
+    if ((b = *state != NULL ? (StateBox *)*state : newBox()) == NULL) {
+        logMessage(comp, Error, "%s: out of memory (%lu bytes)", f, (unsigned long)sizeof *b);
         return Error;
     }
-    memcpy(s, in + HEADER_SIZE, sizeof *s);
-    memset((unsigned char *)s + SCRATCH_AT, 0, MODEL_SCRATCH_SIZE);
-    *state = s;
+    memcpy(&b->saved, in + HEADER_SIZE, sizeof b->saved);
+    memset((unsigned char *)&b->saved + SCRATCH_AT, 0, MODEL_SCRATCH_SIZE);
+    *state = b;
     return OK;
 }

@@ -43,12 +43,16 @@ Status getReal(ModelInstance *comp, unsigned vr, double *value);
 Status getInteger(ModelInstance *comp, unsigned vr, int *value, int asEnumeration);
 
 /* an FMU state: a copy of the instance's state and ModelData (the simulation
- * state in full; a restored instance continues bit for bit) */
-Status getState(ModelInstance *comp, void **state);
-Status setState(ModelInstance *comp, const void *state);
-Status freeState(ModelInstance *comp, void **state);
+ * state in full; a restored instance continues bit for bit) behind a header (magic
+ * word, model, GUID, size). Every call taking a state refuses (Error, a log line
+ * starting with f, the call's name; nothing changed, nothing freed) a pointer that
+ * is not a state of this FMU and build: another FMU's, a Python FMU's, a freed one.
+ * getState with *state != NULL reuses that state, after the same check. */
+Status getState(ModelInstance *comp, const char *f, void **state);
+Status setState(ModelInstance *comp, const char *f, const void *state);
+Status freeState(ModelInstance *comp, const char *f, void **state);
 size_t serializedStateSize(void);
-Status serializeState(ModelInstance *comp, const void *state, unsigned char *out, size_t size);
+Status serializeState(ModelInstance *comp, const char *f, const void *state, unsigned char *out, size_t size);
 Status deserializeState(ModelInstance *comp, const unsigned char *in, size_t size, void **state);
 
 #endif /* NATIVE_INSTANCE_H */
