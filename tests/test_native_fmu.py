@@ -1067,6 +1067,117 @@ def test_a_python_fmus_state_pointer_is_refused(fmi):
         h.free()
 
 
+#: a plain C host that loads both native FMI 2.0 FMUs, steps each once and hands each
+#: the other's state in every call that takes one; exit 0 when every call was refused
+#: (fmi2Error) and each FMU's own state still round trips (run under valgrind below)
+CROSS_STATE_HOST = r"""
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include "fmi2Functions.h"
+
+typedef struct {
+    void *lib;
+    fmi2Component c;
+    fmi2InstantiateTYPE *instantiate;
+    fmi2FreeInstanceTYPE *freeInstance;
+    fmi2SetupExperimentTYPE *setup;
+    fmi2EnterInitializationModeTYPE *enter;
+    fmi2ExitInitializationModeTYPE *exit_;
+    fmi2DoStepTYPE *doStep;
+    fmi2GetFMUstateTYPE *get;
+    fmi2SetFMUstateTYPE *set;
+    fmi2FreeFMUstateTYPE *free_;
+    fmi2SerializeFMUstateTYPE *serialize;
+} Fmu;
+
+static int refused = 0;
+
+static void logger(fmi2ComponentEnvironment e, fmi2String name, fmi2Status s, fmi2String cat, fmi2String msg, ...)
+{
+    (void)e; (void)cat;
+    if (s == fmi2Error)
+        refused++;
+    printf("%s [%d] %s\n", name, (int)s, msg);
+}
+
+#define SYM(f, name) if (!(*(void **)&f = dlsym(u->lib, name))) return 1
+static int load(Fmu *u, const char *so, const char *name, const char *guid)
+{
+    static fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    if (!(u->lib = dlopen(so, RTLD_NOW | RTLD_LOCAL)))
+        return 1;
+    SYM(u->instantiate, "fmi2Instantiate"); SYM(u->freeInstance, "fmi2FreeInstance");
+    SYM(u->setup, "fmi2SetupExperiment"); SYM(u->enter, "fmi2EnterInitializationMode");
+    SYM(u->exit_, "fmi2ExitInitializationMode"); SYM(u->doStep, "fmi2DoStep");
+    SYM(u->get, "fmi2GetFMUstate"); SYM(u->set, "fmi2SetFMUstate"); SYM(u->free_, "fmi2FreeFMUstate");
+    SYM(u->serialize, "fmi2SerializeFMUstate");
+    u->c = u->instantiate(name, fmi2CoSimulation, guid, "", &cb, fmi2False, fmi2False);
+    if (!u->c || u->setup(u->c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK || u->enter(u->c) != fmi2OK
+        || u->exit_(u->c) != fmi2OK || u->doStep(u->c, 0.0, 1e-3, fmi2True) != fmi2OK)
+        return 1;
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    Fmu f[2];
+    fmi2FMUstate s[2] = {NULL, NULL}, reuse;
+    static char blob[200000];
+    int i, bad = 0;
+    if (argc != 7 || load(&f[0], argv[1], argv[2], argv[3]) || load(&f[1], argv[4], argv[5], argv[6]))
+        return 2;
+    for (i = 0; i < 2; i++)
+        bad |= f[i].get(f[i].c, &s[i]) != fmi2OK;
+    for (i = 0; i < 2; i++) {
+        Fmu *u = &f[i];
+        fmi2FMUstate other = s[1 - i];
+        reuse = other;
+        bad |= u->set(u->c, other) != fmi2Error;
+        bad |= u->get(u->c, &reuse) != fmi2Error || reuse != other;
+        bad |= u->serialize(u->c, other, blob, sizeof blob) != fmi2Error;
+        bad |= u->free_(u->c, &reuse) != fmi2Error || reuse != other;
+        bad |= u->doStep(u->c, 1e-3, 1e-3, fmi2True) != fmi2OK;
+    }
+    for (i = 0; i < 2; i++) {
+        Fmu *u = &f[i];
+        bad |= u->set(u->c, s[i]) != fmi2OK || u->get(u->c, &s[i]) != fmi2OK
+               || u->serialize(u->c, s[i], blob, sizeof blob) != fmi2OK;
+        bad |= u->free_(u->c, &s[i]) != fmi2OK || s[i] != NULL;
+        u->freeInstance(u->c);
+    }
+    printf("refused %d, bad %d\n", refused, bad);
+    return bad || refused != 8 ? 3 : 0;
+}
+"""
+
+
+def test_another_fmus_state_in_a_c_host_under_valgrind(tmp_path):
+    """Both native FMI 2.0 FMUs in one plain C host, each handed the other's state in
+    setFMUstate, getFMUstate (to reuse), serializeFMUstate and freeFMUstate: all eight
+    refused with fmi2Error, each FMU's own state then restores and frees, and valgrind
+    sees no invalid read or write and no leak of a state (before the header a SpEhsa
+    state written into a BatteryCircuit one was an "Invalid write" of 76 kB into 20 kB)."""
+    valgrind = require_tool("valgrind", install="apt-get install valgrind")
+    gcc = require_tool("gcc")
+    src, exe = tmp_path / "cross.c", tmp_path / "cross"
+    src.write_text(CROSS_STATE_HOST)
+    subprocess.run([gcc, "-std=c99", "-O1", "-g", "-Wall", f"-I{FMI_HEADERS}", str(src), "-o", str(exe), "-ldl"],
+                   check=True)
+    args = []
+    for model in ("SpEhsa", "BatteryCircuit"):
+        d = tmp_path / model
+        zipfile.ZipFile(native_fmu(model, 2)).extractall(d)
+        args += [str(d / "binaries" / "linux64" / f"{model}.so"), model, read_model_description(str(d)).guid]
+    r = subprocess.run([valgrind, "--error-exitcode=99", "--leak-check=full", "--errors-for-leak-kinds=definite",
+                        str(exe), *args], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, (r.stdout[-3000:], r.stderr[-3000:])
+    assert "refused 8, bad 0" in r.stdout and "ERROR SUMMARY: 0 errors" in r.stderr, (r.stdout, r.stderr[-3000:])
+    refusals = [line for line in r.stdout.splitlines() if " [3] " in line]
+    assert len(refusals) == 8 and all(" refused: the FMU state was made by model '" in m for m in refusals), refusals
+
+
 # ------------------------------------------------------------------ no Python, platforms
 
 def _binary(model, fmi, platform, suffix):
