@@ -14,7 +14,9 @@ against the Python FMUs and against what a user of a C FMU expects.
   one log line naming the variable, the value (as Python's repr writes it) and the
   allowed range, worded as the Python slave's, logged with debug logging off; the
   instance stays usable; a refused step leaves the state as it was; a foreign or
-  damaged serialised state is refused (the state round trip and independent instances
+  damaged serialised state is refused, and so is an in-memory state pointer that is not
+  this FMU's (the other native FMU's, a Python FMU's; in FMPy and in a plain C host
+  under valgrind) (the state round trip and independent instances
   are the FMI contract every FMU keeps: tests/test_fmu_contract.py);
 - no Python: the x86_64 Linux binary needs libc and libm only, nothing above GLIBC
   2.17, and a plain C host runs it with no preload; the Windows DLL run by a Windows
@@ -999,8 +1001,8 @@ FOREIGN_PAIRS = [("SpEhsa", "BatteryCircuit"), ("BatteryCircuit", "SpEhsa")]
                                                              "BatteryCircuit-into-SpEhsa"])
 def test_another_fmus_state_pointer_is_refused(maker, target, fmi):
     """An in-memory FMU state of the other native FMU handed to setFMUstate, to
-    getFMUstate as the state to reuse, and to freeFMUstate is refused before any of it
-    is read past its header (Error, one log line naming the call and whose state it
+    getFMUstate and deSerializeFMUstate as the state to reuse, to serializeFMUstate and
+    to freeFMUstate is refused before any of it is read past its header (Error, one log line naming the call and whose state it
     is): the instance keeps its outputs and its serialised state bit for bit and steps
     on as an instance that never saw the pointer; the state is not written, not freed,
     and its maker can still restore it (a 76 kB SpEhsa state written into a 20 kB
@@ -1015,9 +1017,15 @@ def test_another_fmus_state_pointer_is_refused(maker, target, fmi):
     a_blob = bytes((a.fmu.serializeFMUstate if fmi == 2 else a.fmu.serializeFMUState)(s))
     outs, blob = b.get_many(STATE_RUNS[target]["outs"]), _blob(b)
     whose = f"the FMU state was made by model '{maker}', not {target}; "
+    serialize_b = b.fmu.serializeFMUstate if fmi == 2 else b.fmu.serializeFMUState
+    deserialize_b = b.fmu.deSerializeFMUstate if fmi == 2 else b.fmu.deserializeFMUState
     cases = [
         (lambda: set_b(s), f"{set_name} refused: {whose}the instance is unchanged"),
         (lambda: free_b(s), f"{free_name} refused: {whose}it is not freed"),
+        (lambda: serialize_b(s), f"{set_name[:4]}SerializeFMU{set_name[-5:]} refused: {whose}the buffer is"
+                                 " unchanged"),
+        (lambda: deserialize_b(blob, type(s)(s.value)),     # b's own blob, into a's state
+         f"deSerializeFMUstate refused: {whose}the state to reuse and the instance are unchanged"),
     ]
     for call, message in cases:
         b.log.clear()
