@@ -1018,12 +1018,12 @@ def test_another_fmus_state_pointer_is_refused(maker, target, fmi):
     outs, blob = b.get_many(STATE_RUNS[target]["outs"]), _blob(b)
     whose = f"the FMU state was made by model '{maker}', not {target}; "
     serialize_b = b.fmu.serializeFMUstate if fmi == 2 else b.fmu.serializeFMUState
+    serialize_name = "fmi2SerializeFMUstate" if fmi == 2 else "fmi3SerializeFMUState"
     deserialize_b = b.fmu.deSerializeFMUstate if fmi == 2 else b.fmu.deserializeFMUState
     cases = [
         (lambda: set_b(s), f"{set_name} refused: {whose}the instance is unchanged"),
         (lambda: free_b(s), f"{free_name} refused: {whose}it is not freed"),
-        (lambda: serialize_b(s), f"{set_name[:4]}SerializeFMU{set_name[-5:]} refused: {whose}the buffer is"
-                                 " unchanged"),
+        (lambda: serialize_b(s), f"{serialize_name} refused: {whose}the buffer is unchanged"),
         (lambda: deserialize_b(blob, type(s)(s.value)),     # b's own blob, into a's state
          f"deSerializeFMUstate refused: {whose}the state to reuse and the instance are unchanged"),
     ]
