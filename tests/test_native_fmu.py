@@ -14,7 +14,9 @@ against the Python FMUs and against what a user of a C FMU expects.
   one log line naming the variable, the value (as Python's repr writes it) and the
   allowed range, worded as the Python slave's, logged with debug logging off; the
   instance stays usable; a refused step leaves the state as it was; a foreign or
-  damaged serialised state is refused (the state round trip and independent instances
+  damaged serialised state is refused, and so is an in-memory state pointer that is not
+  this FMU's (the other native FMU's, a Python FMU's; in FMPy and in a plain C host
+  under valgrind) (the state round trip and independent instances
   are the FMI contract every FMU keeps: tests/test_fmu_contract.py);
 - no Python: the x86_64 Linux binary needs libc and libm only, nothing above GLIBC
   2.17, and a plain C host runs it with no preload; the Windows DLL run by a Windows
@@ -26,6 +28,7 @@ against the Python FMUs and against what a user of a C FMU expects.
 """
 
 import atexit
+import ctypes
 import json
 import math
 import os
@@ -234,6 +237,10 @@ def _spehsa_cases():
         "bridge, current ringing through zero": ({"load_mode": 2, "K_gen": 0.3, "K_i": 0.3, "R_i": 0.01},
                                                  _stroke_sine(0.003, 30.0), 5.0, 48.0, 1000,
                                                  lambda r: r["E_elec"][-1] > 100.0),
+        # a strong generator from a moving start (0.5 m/s): the first piece books its exact
+        # dissipation (the trapezoids over the rotor's braking transient booked more)
+        "strong generator, moving start": ({"load_mode": 0, "K_gen": 0.3, "K_i": 0.3}, _stroke_sine(0.01, 8.0), 5.0,
+                                           12.0, 300, lambda r: r["E_elec"][-1] > 0.1),
         # a stiff belt on a large pulley: the belt mode caps the substep (omega_b h_max = 55)
         "stiff belt, large pulley": ({"load_mode": 1, "k_c": 1e9, "r_pp": 0.1}, _stroke_sine(0.01, 2.0), 5.0, 12.0,
                                      300, lambda r: r["E_elec"][-1] > 0.01),
@@ -962,6 +969,225 @@ def test_foreign_or_damaged_state_is_refused(model):
     a2.step(0.0, 1e-3)
     a2.free()
     a3.free()
+
+
+def _state_calls(h):
+    """(get a new state, set, free, the FMI call name of set/get/free) of the host's FMI version"""
+    f = h.fmu
+    if h.fmi == 2:
+        return f.getFMUstate, f.setFMUstate, f.freeFMUstate, ("fmi2SetFMUstate", "fmi2GetFMUstate",
+                                                               "fmi2FreeFMUstate")
+    return f.getFMUState, f.setFMUState, f.freeFMUState, ("fmi3SetFMUState", "fmi3GetFMUState",
+                                                          "fmi3FreeFMUState")
+
+
+def _get_into(h, state):
+    """getFMUstate with ``state`` (a pointer) to reuse"""
+    if h.fmi == 2:
+        h.fmu.fmi2GetFMUstate(h.fmu.component, ctypes.byref(state))
+    else:
+        h.fmu.fmi3GetFMUState(h.fmu.component, ctypes.byref(state))
+
+
+def _stepped(model, fmi, name, k1=20):
+    """an instance of model after k1 steps of its STATE_RUNS run"""
+    h = Host(model, fmi, name=name)
+    h.init(**STATE_RUNS[model]["init"])
+    _drive(h, 0, k1, model)
+    return h
+
+
+#: (the state's maker, the instance it is handed to)
+FOREIGN_PAIRS = [("SpEhsa", "BatteryCircuit"), ("BatteryCircuit", "SpEhsa")]
+
+
+@pytest.mark.parametrize("maker,target", FOREIGN_PAIRS, ids=["SpEhsa-into-BatteryCircuit",
+                                                             "BatteryCircuit-into-SpEhsa"])
+def test_another_fmus_state_pointer_is_refused(maker, target, fmi):
+    """An in-memory FMU state of the other native FMU handed to setFMUstate, to
+    getFMUstate and deSerializeFMUstate as the state to reuse, to serializeFMUstate and
+    to freeFMUstate is refused before any of it is read past its header (Error, one log line naming the call and whose state it
+    is): the instance keeps its outputs and its serialised state bit for bit and steps
+    on as an instance that never saw the pointer; the state is not written, not freed,
+    and its maker can still restore it (a 76 kB SpEhsa state written into a 20 kB
+    BatteryCircuit one was heap corruption, a BatteryCircuit state set into SpEhsa an
+    instance asking for -inf substeps)."""
+    a = _stepped(maker, fmi, "a")
+    b = _stepped(target, fmi, "b")
+    ref = _stepped(target, fmi, "ref")
+    get_a, set_a, free_a, _ = _state_calls(a)
+    _, set_b, free_b, (set_name, get_name, free_name) = _state_calls(b)
+    s = get_a()
+    a_blob = bytes((a.fmu.serializeFMUstate if fmi == 2 else a.fmu.serializeFMUState)(s))
+    outs, blob = b.get_many(STATE_RUNS[target]["outs"]), _blob(b)
+    whose = f"the FMU state was made by model '{maker}', not {target}; "
+    serialize_b = b.fmu.serializeFMUstate if fmi == 2 else b.fmu.serializeFMUState
+    serialize_name = "fmi2SerializeFMUstate" if fmi == 2 else "fmi3SerializeFMUState"
+    deserialize_b = b.fmu.deSerializeFMUstate if fmi == 2 else b.fmu.deserializeFMUState
+    cases = [
+        (lambda: set_b(s), f"{set_name} refused: {whose}the instance is unchanged"),
+        (lambda: free_b(s), f"{free_name} refused: {whose}it is not freed"),
+        (lambda: serialize_b(s), f"{serialize_name} refused: {whose}the buffer is unchanged"),
+        (lambda: deserialize_b(blob, type(s)(s.value)),     # b's own blob, into a's state
+         f"deSerializeFMUstate refused: {whose}the state to reuse and the instance are unchanged"),
+    ]
+    for call, message in cases:
+        b.log.clear()
+        with pytest.raises(FMICallException) as e:
+            call()
+        assert _status(e) == 3 and b.messages() == [message], b.messages()
+        assert b.get_many(STATE_RUNS[target]["outs"]) == outs and _blob(b) == blob
+    b.log.clear()
+    reused = type(s)(s.value)
+    with pytest.raises(FMICallException) as e:
+        _get_into(b, reused)
+    assert _status(e) == 3 and reused.value == s.value
+    assert b.messages() == [f"{get_name} refused: {whose}the state to reuse and the instance are unchanged"]
+    assert b.get_many(STATE_RUNS[target]["outs"]) == outs and _blob(b) == blob
+    assert _drive(b, 20, 30, target) == _drive(ref, 20, 30, target)
+    # the maker's state is intact: restored, it gives its blob; freed by its maker
+    _drive(a, 20, 25, maker)
+    set_a(s)
+    assert _blob(a) == a_blob
+    free_a(s)
+    assert not s.value
+    for h in (a, b, ref):
+        h.free()
+
+
+def test_a_python_fmus_state_pointer_is_refused(fmi):
+    """A pythonfmu FMU's state (a pointer to a Python object) handed to the native
+    SpEhsa's setFMUstate is refused on its first bytes; the instance is unchanged and
+    steps on (it was accepted, and once crashed the host)."""
+    py = Host("SpEhsa", 2, logging_on=True, path=FMUS / "SpEhsa.fmu")
+    py.init()
+    s = py.fmu.getFMUstate()
+    b = _stepped("SpEhsa", fmi, "b")
+    ref = _stepped("SpEhsa", fmi, "ref")
+    _, set_b, _, (set_name, _, _) = _state_calls(b)
+    outs, blob = b.get_many(STATE_RUNS["SpEhsa"]["outs"]), _blob(b)
+    with pytest.raises(FMICallException) as e:
+        set_b(type(s)(s.value) if fmi == 2 else ctypes.c_void_p(s.value))
+    assert _status(e) == 3
+    assert b.messages() == [f"{set_name} refused: the FMU state was not made by this FMU (it does not start with"
+                            " SPEHSAst: another FMU's state, a freed one or no state at all); the instance is"
+                            " unchanged"], b.messages()
+    assert b.get_many(STATE_RUNS["SpEhsa"]["outs"]) == outs and _blob(b) == blob
+    assert _drive(b, 20, 30, "SpEhsa") == _drive(ref, 20, 30, "SpEhsa")
+    py.fmu.freeFMUstate(s)
+    for h in (b, ref, py):
+        h.free()
+
+
+#: a plain C host that loads both native FMI 2.0 FMUs, steps each once and hands each
+#: the other's state in every call that takes one; exit 0 when every call was refused
+#: (fmi2Error) and each FMU's own state still round trips (run under valgrind below)
+CROSS_STATE_HOST = r"""
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include "fmi2Functions.h"
+
+typedef struct {
+    void *lib;
+    fmi2Component c;
+    fmi2InstantiateTYPE *instantiate;
+    fmi2FreeInstanceTYPE *freeInstance;
+    fmi2SetupExperimentTYPE *setup;
+    fmi2EnterInitializationModeTYPE *enter;
+    fmi2ExitInitializationModeTYPE *exit_;
+    fmi2DoStepTYPE *doStep;
+    fmi2GetFMUstateTYPE *get;
+    fmi2SetFMUstateTYPE *set;
+    fmi2FreeFMUstateTYPE *free_;
+    fmi2SerializeFMUstateTYPE *serialize;
+} Fmu;
+
+static int refused = 0;
+
+static void logger(fmi2ComponentEnvironment e, fmi2String name, fmi2Status s, fmi2String cat, fmi2String msg, ...)
+{
+    (void)e; (void)cat;
+    if (s == fmi2Error)
+        refused++;
+    printf("%s [%d] %s\n", name, (int)s, msg);
+}
+
+#define SYM(f, name) if (!(*(void **)&f = dlsym(u->lib, name))) return 1
+static int load(Fmu *u, const char *so, const char *name, const char *guid)
+{
+    static fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    if (!(u->lib = dlopen(so, RTLD_NOW | RTLD_LOCAL)))
+        return 1;
+    SYM(u->instantiate, "fmi2Instantiate"); SYM(u->freeInstance, "fmi2FreeInstance");
+    SYM(u->setup, "fmi2SetupExperiment"); SYM(u->enter, "fmi2EnterInitializationMode");
+    SYM(u->exit_, "fmi2ExitInitializationMode"); SYM(u->doStep, "fmi2DoStep");
+    SYM(u->get, "fmi2GetFMUstate"); SYM(u->set, "fmi2SetFMUstate"); SYM(u->free_, "fmi2FreeFMUstate");
+    SYM(u->serialize, "fmi2SerializeFMUstate");
+    u->c = u->instantiate(name, fmi2CoSimulation, guid, "", &cb, fmi2False, fmi2False);
+    if (!u->c || u->setup(u->c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK || u->enter(u->c) != fmi2OK
+        || u->exit_(u->c) != fmi2OK || u->doStep(u->c, 0.0, 1e-3, fmi2True) != fmi2OK)
+        return 1;
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    Fmu f[2];
+    fmi2FMUstate s[2] = {NULL, NULL}, reuse;
+    static char blob[200000];
+    int i, bad = 0;
+    if (argc != 7 || load(&f[0], argv[1], argv[2], argv[3]) || load(&f[1], argv[4], argv[5], argv[6]))
+        return 2;
+    for (i = 0; i < 2; i++)
+        bad |= f[i].get(f[i].c, &s[i]) != fmi2OK;
+    for (i = 0; i < 2; i++) {
+        Fmu *u = &f[i];
+        fmi2FMUstate other = s[1 - i];
+        reuse = other;
+        bad |= u->set(u->c, other) != fmi2Error;
+        bad |= u->get(u->c, &reuse) != fmi2Error || reuse != other;
+        bad |= u->serialize(u->c, other, blob, sizeof blob) != fmi2Error;
+        bad |= u->free_(u->c, &reuse) != fmi2Error || reuse != other;
+        bad |= u->doStep(u->c, 1e-3, 1e-3, fmi2True) != fmi2OK;
+    }
+    for (i = 0; i < 2; i++) {
+        Fmu *u = &f[i];
+        bad |= u->set(u->c, s[i]) != fmi2OK || u->get(u->c, &s[i]) != fmi2OK
+               || u->serialize(u->c, s[i], blob, sizeof blob) != fmi2OK;
+        bad |= u->free_(u->c, &s[i]) != fmi2OK || s[i] != NULL;
+        u->freeInstance(u->c);
+    }
+    printf("refused %d, bad %d\n", refused, bad);
+    return bad || refused != 8 ? 3 : 0;
+}
+"""
+
+
+def test_another_fmus_state_in_a_c_host_under_valgrind(tmp_path):
+    """Both native FMI 2.0 FMUs in one plain C host, each handed the other's state in
+    setFMUstate, getFMUstate (to reuse), serializeFMUstate and freeFMUstate: all eight
+    refused with fmi2Error, each FMU's own state then restores and frees, and valgrind
+    sees no invalid read or write and no leak of a state (before the header a SpEhsa
+    state written into a BatteryCircuit one was an "Invalid write" of 76 kB into 20 kB)."""
+    valgrind = require_tool("valgrind", install="apt-get install valgrind")
+    gcc = require_tool("gcc")
+    src, exe = tmp_path / "cross.c", tmp_path / "cross"
+    src.write_text(CROSS_STATE_HOST)
+    subprocess.run([gcc, "-std=c99", "-O1", "-g", "-Wall", f"-I{FMI_HEADERS}", str(src), "-o", str(exe), "-ldl"],
+                   check=True)
+    args = []
+    for model in ("SpEhsa", "BatteryCircuit"):
+        d = tmp_path / model
+        zipfile.ZipFile(native_fmu(model, 2)).extractall(d)
+        args += [str(d / "binaries" / "linux64" / f"{model}.so"), model, read_model_description(str(d)).guid]
+    r = subprocess.run([valgrind, "--error-exitcode=99", "--leak-check=full", "--errors-for-leak-kinds=definite",
+                        str(exe), *args], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, (r.stdout[-3000:], r.stderr[-3000:])
+    assert "refused 8, bad 0" in r.stdout and "ERROR SUMMARY: 0 errors" in r.stderr, (r.stdout, r.stderr[-3000:])
+    refusals = [line for line in r.stdout.splitlines() if " [3] " in line]
+    assert len(refusals) == 8 and all(" refused: the FMU state was made by model '" in m for m in refusals), refusals
 
 
 # ------------------------------------------------------------------ no Python, platforms
