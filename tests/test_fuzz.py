@@ -340,6 +340,13 @@ REPRODUCERS = {
     "spehsa-stiff-belt-large-pulley": {"fmu": "SpEhsa", "params": {"k_c": 1e10, "r_pp": 0.28},
                                        "ops": [{"op": "set", "values": {"v": 0.5}}, {"op": "step", "h": 1e-3},
                                                {"op": "step", "h": 1e-3}]},
+    # a moving start with a strong generator: the rotor braked within a sliver of the first
+    # piece, whose trapezoids booked 51 J delivered for 8 J released (K = 1, r_pp = 1 mm)
+    # and 0.06 J beyond the work at K = 0.3, 0.5 m/s, status OK
+    "spehsa-moving-start-strong-generator": {"fmu": "SpEhsa", "params": {"K_gen": 1.0, "K_i": 1.0, "r_pp": 0.001},
+                                             "start": {"x": 0.02, "v": 0.0628}, "ops": [{"op": "step", "h": 1e-3}]},
+    "spehsa-moving-start-K-0.3": {"fmu": "SpEhsa", "params": {"K_gen": 0.3, "K_i": 0.3}, "start": {"x": 0.02, "v": 0.5},
+                                  "ops": [{"op": "step", "h": 1e-3}, {"op": "step", "h": 1e-3}]},
     # a doStep after terminate (FMI allows none) was taken with OK by the Python FMUs
     "step-after-terminate": {"fmu": "SpEhsa", "ops": [{"op": "step", "h": 1e-3}, {"op": "terminate"},
                                                       {"op": "step", "h": 1e-3}]},
