@@ -157,3 +157,25 @@ def generator_matrix(A_q, els):
         G[2 * i][2 * i + 1] = 1.0
         G[2 * i + 1] = [sum(g[k] * A_q[k][j] for k in range(NQ)) for j in range(NZ)]
     return G
+
+
+def rate_bound(p, els, names):
+    """An upper bound [1/s] on |lambda| over the free motions of the elements ``names``
+    acting together (any subset of them acts in some regime; the bound holds for each).
+
+    The elements' forces are -g f with f = k g.q + c g.q', so M q'' + C q' + K q = 0 with
+    K = sum k g g^T and C = sum c g g^T symmetric and positive semi-definite. For an
+    eigenvector x, lambda^2 x*Mx + lambda x*Cx + x*Kx = 0: lambda is overdamped with
+    |lambda| <= x*Cx / x*Mx <= rho(M^-1 C), or rings with |lambda|^2 = x*Kx / x*Mx <=
+    rho(M^-1 K). Each spectral radius is at most the sum of its rank-one terms',
+    k g^T M^-1 g and c g^T M^-1 g (the larger of a damper's two directions): a bound
+    cheap enough for any parameter set, within 2 of the fastest mode for the defaults.
+    """
+    m = masses(p)
+    k_sum = c_sum = 0.0
+    for name in names:
+        e = els[name]
+        w = sum(gi * gi / mi for gi, mi in zip(e.g, m))
+        k_sum += e.k * w
+        c_sum += max(e.c_comp, e.c_ext) * w
+    return max(c_sum, k_sum ** 0.5)

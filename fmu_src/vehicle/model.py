@@ -21,7 +21,11 @@ state), and the spring energy a one-sided element gives up while it no longer pu
 state. So W_road + W_shock = E_mech + E_front + E_rear + E_tyre + E_stop to Simpson's
 error, which falls as h**4: about 1e-8 relative at 1 ms on smooth roads (a bump), 1e-6
 on an ISO 8608-like road whose slope is white noise (pieces with a stiff stop in contact
-are quartered for the same accuracy).
+are quartered for the same accuracy). Simpson resolves a mode only if the piece does, so
+a piece is also at most RESOLVE / lambda_max (the fastest mode of the elements acting):
+near the ends of the tyre and suspension ranges the books then close to Simpson's error
+at that piece, 3.5e-4 of the fastest mode's share at most (4e-5 measured,
+tests/test_vehicle_corners.py).
 
 Cost (sweeps take millions of steps, so the per-step code is lean): in y a piece is 8
 rows of 9 entries (10 with a constant term), against 13-14 for the same update in q, q'
@@ -44,7 +48,7 @@ that test says where it was not.
 
 import math
 
-from .elements import NY, accelerations, build_elements, generator_matrix, masses
+from .elements import NY, accelerations, build_elements, generator_matrix, masses, rate_bound
 from ..numerics.linalg import expm
 from .statics import Statics
 
@@ -52,6 +56,20 @@ NOMINAL = (1, 1, 1, 0, 1, 0)     # both tyres on, dampers "compressing", no stop
 ENERGY_TERMS = ("road", "shock", "front", "rear", "tyre", "stop")
 CACHE_LIMIT = 4096
 STOP_DEPTH = 2                     # pieces with a stop in contact are split at least this often
+#: a piece is at most RESOLVE / lambda_max long, lambda_max a bound on the fastest mode of
+#: the elements acting in it (elements.rate_bound): the update is exact at any piece, but
+#: the books' Simpson rule weighs each quadratic term of the state, which varies as
+#: exp(mu t) with |mu| <= 2 lambda_max, with a relative error of about (mu h)^4 / 2880:
+#: at most (2 RESOLVE)^4 / 2880 = 3.5e-4 of the fastest mode's share of the books. A mode
+#: much faster than the piece (a tyre damper's c / m_wheel of 5e4 1/s at c_tyre = 1e6
+#: N.s/m, kicked at every communication point by the step of the road rate) was booked as
+#: if it lasted the piece: the books lost 2.5 % of themselves, energy from nothing.
+#: Assumed numerics: 0.5 leaves the default parameter set at h_max (lambda_max h_max =
+#: 0.36 without stops; with stops in contact at most 0.23 for the quartered pieces), so
+#: its results are unchanged bit for bit
+RESOLVE = 0.5
+#: the elements that act in every regime (tyres while in contact); the stops add theirs
+BASE = ("tyre_front", "tyre_rear", "fork", "rear")
 MID = (0, 1, 2, 3, 5, 7)           # the entries of y the quadrature needs at mid-piece
 _SHARED = {}                       # parameter signature -> update caches (shared by instances)
 
@@ -154,7 +172,11 @@ class Motorcycle:
         self.f_asym = p["c_fork_comp"] != p["c_fork_ext"]
         self.r_asym = self.mode == 1 and p["c_oil_comp"] != p["c_oil_ext"]
         self.eps = p["v_eps"]
-        self.h_max = p["h_max"]
+        # the substep resolves the fastest mode (RESOLVE); a piece with a stop in contact
+        # is halved until it resolves the stop's too: h_stop[front stop, rear stop]
+        self.h_max = min(p["h_max"], RESOLVE / rate_bound(p, self.els, BASE))
+        self.h_stop = {(f, r): RESOLVE / rate_bound(p, self.els, BASE + ("fork_bottom",) * f + ("rear_bottom",) * r)
+                       for f in (False, True) for r in (False, True)}
         self.max_depth = int(p["max_depth"])
         self.max_depth_dir = int(p["max_depth_dir"])
         self.kf, self.cf = p["k_tyre_front"], p["c_tyre_front"]
@@ -384,7 +406,9 @@ class Motorcycle:
             split = depth < (self.max_depth if deep else self.max_depth_dir)
         else:
             split = False
-        if split or (depth < STOP_DEPTH and (key[3] or key[5])):
+        if split or ((key[3] or key[5])
+                     and (depth < STOP_DEPTH
+                          or (h > self.h_stop[key[3] != 0, key[5] != 0] and depth < self.max_depth))):
             hh = 0.5 * h
             mid = self._piece(key, hh).end(y, F) + (y[8] + u[0] * hh, y[9] + u[1] * hh)
             self._advance(hh, depth + 1, mid)

@@ -120,7 +120,10 @@ TABLE = [
     # --- numerics ---
     Param("h_max", 2.0e-3, "s", "largest internal piece of a communication step",
           "numerics: the per-regime update is exact; this bounds how long a regime change"
-          " (contact, stop, damper direction) can go unseen; bound: 1 us, a step may take at most 1e5 of them", 1e-06, 1.0),
+          " (contact, stop, damper direction) can go unseen; the model takes 0.5 / lambda_max instead where"
+          " its fastest mode lambda_max needs a shorter piece for the energy books (model.RESOLVE; stiff or"
+          " strongly damped tyres and suspensions, a stop in contact); bound: 1 us, a step may take at most"
+          " 1e5 of them", 1e-06, 1.0),
     Param("max_depth", 12, "1", "halvings that locate a contact or stop change (to h / 2**max_depth)",
           "numerics: 12 locates them to 0.24 us at 1 ms steps (stroke error 4e-8 m over a bump"
           " against a converged reference; 8 gives 2e-6 m)", 0, 30, kind="integer"),
