@@ -195,12 +195,12 @@ class Motorcycle4Dof(PhysicsSlave):
 
     def _arm(self, physics):
         super()._arm(physics)
-        self._h_fast = MAX_SUBSTEPS * physics.h_max
+        self._h_fast = MAX_SUBSTEPS * physics.h_sub
 
     def substep(self):
-        """The vehicle's internal substep [s]: h_max, or shorter where its fastest mode
-        needs it (``vehicle.model.RESOLVE``)."""
-        return self.physics.h_max
+        """The vehicle's shortest internal piece [s]: h_max, or shorter where its fastest
+        mode needs it, with a stop in contact too (``vehicle.model.RESOLVE``)."""
+        return self.physics.h_sub
 
     def check_state(self, m):
         E = m.E

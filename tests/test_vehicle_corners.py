@@ -145,3 +145,23 @@ def test_the_rate_bound_bounds_the_fastest_mode():
                 if name is None:
                     assert bound < 3.0 * lam
     assert math.isfinite(bound)
+
+
+def test_a_step_needing_more_than_max_substeps_of_the_resolved_piece_is_refused():
+    """The cost bound follows the resolved piece: at c_stop_front = 1e7 N.s/m a piece in
+    stop contact is cut to h_sub (0.4 us), so a 0.1 s step (2.8e5 of them) is refused with
+    the count and the piece named, and the FMU goes on with a 1 ms step."""
+    from fmu_src.fmi.slave import MAX_SUBSTEPS
+    from harness.fmi_host import FmiError, Slave
+    p = dict(DEFAULTS, c_stop_front=1e7)
+    h_sub = Motorcycle(p).h_sub
+    assert 0.1 > MAX_SUBSTEPS * h_sub and 1e-3 < MAX_SUBSTEPS * h_sub
+    s = Slave(FMU, "long", params={"c_stop_front": 1e7})
+    try:
+        with pytest.raises(FmiError) as e:
+            s.step(0.1)
+        assert f"substeps of {h_sub:g} s" in str(e.value), str(e.value)
+        s.step(1e-3)
+        assert s.get("E_residual") == 0.0
+    finally:
+        s.free()

@@ -173,10 +173,14 @@ class Motorcycle:
         self.r_asym = self.mode == 1 and p["c_oil_comp"] != p["c_oil_ext"]
         self.eps = p["v_eps"]
         # the substep resolves the fastest mode (RESOLVE); a piece with a stop in contact
-        # is halved until it resolves the stop's too: h_stop[front stop, rear stop]
+        # is halved until it resolves the stop's too: h_stop[front stop, rear stop] (a
+        # step needing more than MAX_SUBSTEPS of the shortest, h_sub, is refused)
         self.h_max = min(p["h_max"], RESOLVE / rate_bound(p, self.els, BASE))
-        self.h_stop = {(f, r): RESOLVE / rate_bound(p, self.els, BASE + ("fork_bottom",) * f + ("rear_bottom",) * r)
-                       for f in (False, True) for r in (False, True)}
+        stops = {(f, r): BASE + ("fork_bottom",) * f + ("rear_bottom",) * r
+                 for f in (False, True) for r in ((False, True) if self.rear_stops else (False,))}
+        self.h_stop = {fr: RESOLVE / rate_bound(p, self.els, names) for fr, names in stops.items()}
+        #: the shortest piece a step is cut into for resolution: what bounds its cost
+        self.h_sub = min(self.h_max, min(self.h_stop.values()))
         self.max_depth = int(p["max_depth"])
         self.max_depth_dir = int(p["max_depth_dir"])
         self.kf, self.cf = p["k_tyre_front"], p["c_tyre_front"]
@@ -408,7 +412,7 @@ class Motorcycle:
             split = False
         if split or ((key[3] or key[5])
                      and (depth < STOP_DEPTH
-                          or (h > self.h_stop[key[3] != 0, key[5] != 0] and depth < self.max_depth))):
+                          or h > self.h_stop[key[3] != 0, key[5] != 0])):
             hh = 0.5 * h
             mid = self._piece(key, hh).end(y, F) + (y[8] + u[0] * hh, y[9] + u[1] * hh)
             self._advance(hh, depth + 1, mid)
