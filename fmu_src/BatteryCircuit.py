@@ -7,16 +7,19 @@ are positive (charging). Outputs named v_*, i_* are end-of-step values, P_* are 
 over the last step, E_* are integrals since the start.
 """
 
+import math
 
 from pythonfmu.default_experiment import DefaultExperiment
 
 from fmu_src.battery import coupling
 from fmu_src.battery.circuit import Circuit
+from fmu_src.battery.controller import DUMP_FULL, DUMP_OFF, DUMP_REGULATING
 from fmu_src.battery.params import TABLE, cross_check
 from fmu_src.fmi import state as fmu_state
 from fmu_src.fmi.envelope import Bound
 from fmu_src.fmi.getters import of_parameters, of_physics, physics_attr, physics_entry
 from fmu_src.fmi.slave import PhysicsSlave, Var
+from fmu_src.params_table import out_of_range, range_text
 
 #: the fmu_src packages this FMU ships besides the shared ones (params_table, fmi), its
 #: own physics package first: harness/build.py reads it, so the build has no list of its own
@@ -25,6 +28,9 @@ PACKAGES = ("battery",)
 #: largest i_in [A] accepted: the bridge behind a 12 V generator delivers tens of
 #: amperes (30 A peak on the bump); a kiloampere is a diverging coupling
 I_IN_MAX = 1.0e3
+#: largest dump setpoint V_set [V] a state may hold: a terminal voltage sampled at a
+#: cut-off (within the v_batt envelope) or V_dump (its range ends at the same 100 V)
+V_SET_MAX = 100.0
 
 
 VARIABLES = (
@@ -131,6 +137,18 @@ class BatteryCircuit(PhysicsSlave):
         return c
 
     def check_state(self, c):
+        # the controller's state is one a run can reach: counts >= 0, a chopper mode, a
+        # setpoint that is a terminal voltage or V_dump (both within the v_batt envelope)
+        for name in ("steps", "cutoffs"):
+            if getattr(c, name) < 0:
+                return out_of_range(f"state {name}", repr(getattr(c, name)), "1", range_text(0, math.inf),
+                                    "a count since start")
+        if c.dump_mode not in (DUMP_OFF, DUMP_REGULATING, DUMP_FULL):
+            return out_of_range("state dump_mode", repr(c.dump_mode), "1", "{0, 1, 2}",
+                                "off, regulating, full")
+        if not 0.0 <= c.V_set <= V_SET_MAX:
+            return out_of_range("state V_set", repr(c.V_set), "V", range_text(0.0, V_SET_MAX),
+                                "a terminal voltage or V_dump")
         # the implicit midpoint rule closes the balance to round-off
         E = c.E
         scale = sum(abs(x) for x in E.values()) + abs(c.stored_energy() - c.E_stored0)

@@ -424,3 +424,34 @@ def test_docs_list_every_variable_and_parameter():
     text = (build.ROOT / "docs" / "battery.md").read_text()
     assert variable_table(VARIABLES) in text, "docs/battery.md variable table is stale"
     assert parameter_table(TABLE) in text, "docs/battery.md parameter table is stale"
+
+
+@pytest.mark.parametrize("name, value, reason", [
+    ("V_set", -1e300, "state V_set = -1e+300 V is out of range [0, 100] (a terminal voltage or V_dump)"),
+    ("dump_mode", 2 ** 63, "state dump_mode = 9223372036854775808 is out of range {0, 1, 2} (off, regulating, full)"),
+    ("steps", -5, "state steps = -5 is out of range [0, inf) (a count since start)"),
+    ("cutoffs", -1, "state cutoffs = -1 is out of range [0, inf) (a count since start)"),
+])
+def test_a_state_with_a_controller_no_run_reaches_is_refused(name, value, reason):
+    """setFMUstate checks the controller's part of a state as it checks the books: a
+    setpoint outside the v_batt envelope, a chopper mode that does not exist or a negative
+    count is refused with its reason, and the instance steps on as it was."""
+    import copy
+
+    from fmu_src.BatteryCircuit import BatteryCircuit
+    from fmu_src.fmi.refusal import Refused
+    s = BatteryCircuit(instance_name="blob")
+    s.setup_experiment(0.0)
+    s.enter_initialization_mode()
+    s.exit_initialization_mode()
+    s.do_step(0.0, 1e-3)
+    state = s._get_fmu_state()
+    bad = copy.deepcopy(state)
+    bad["physics"][name] = value
+    with pytest.raises(Refused) as refused:
+        s._set_fmu_state(bad)
+    assert str(refused.value) == f"setFMUstate refused: {reason}; the instance is unchanged"
+    assert s._get_fmu_state() == state
+    good = copy.deepcopy(state)
+    s._set_fmu_state(good)                      # the untouched state is taken
+    assert s.do_step(1e-3, 1e-3)
