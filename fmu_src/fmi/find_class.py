@@ -21,15 +21,9 @@ releases right after. A compile error of the module (the one other path that rel
 it) runs no code of ours and cannot be compensated; the FMU's module compiles.
 """
 
-import ctypes
 import sys
 
-try:
-    _INCREF = ctypes.pythonapi.Py_IncRef
-    _INCREF.argtypes = [ctypes.py_object]
-    _INCREF.restype = None
-except (AttributeError, OSError):   # an interpreter without the C API exported
-    _INCREF = None
+from .refusal import _INCREF        # Py_IncRef through ctypes (None without the C API)
 
 #: the name under which a re-run's locals record that its reference was taken
 _HELD = "__find_class_reference_held__"
